@@ -1,0 +1,285 @@
+"""Controlled-Lagrangian design for set-point regulation of the hub angle (eqs. 5–20).
+
+For the one-mode model ``M q'' + [K1 q_f - K2 q_f^3, 0] = [0, tau]`` (eq. 4)
+in the error coordinates ``q~ = q - q_d`` with ``q_d = (0, theta_d)`` (eq. 5):
+
+* kinetic shaping: a constant ``M-hat^-1 = [[a1, a2], [a2, a3]]`` (eq. 10)
+  solves the kinetic matching condition (eq. 8) since ``C = 0``;
+* the first matching condition (eq. 6) gives ``W-hat = M-hat M^-1 W`` (eq. 12);
+* the potential matching condition (eq. 9) has the general solution (eq. 11)
+  ``U-hat = (K1 q_f^2 / 2 - K2 q_f^4 / 4) / D + F(s)`` with
+  ``D = m11 a1 + m12 a2`` and ``s = q~_theta - c q_f``, ``c = (m11 a2 + m12 a3) / D``;
+  the choice ``F = eps s^2 / 2`` (eq. 20) gives eq. (19);
+* the control is ``tau = u_es + u_diss`` with ``u_es`` of eq. (13) (its first
+  row vanishes by matching) and ``u_diss = -omega W-hat^T q'`` (eq. 14), eq. (15).
+
+Along the matched closed loop the shaped energy ``E-hat = T-hat + U-hat``
+(eqs. 17–19) obeys ``dE-hat/dt = -omega (W-hat^T q')^2`` (eq. 16).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from microbeam.control.gains import Gains, GainsSI
+from microbeam.errors import ParameterError
+from microbeam.feedback import FeedbackLaw, embed_coordinates
+from microbeam.model import HubBeamModel
+
+__all__ = ["ControlledLagrangian", "design_controlled_lagrangian"]
+
+
+def require_one_mode(model: HubBeamModel, what: str) -> None:
+    """Raise :class:`ParameterError` unless ``model`` is the one-mode model of eq. (4)."""
+    if not isinstance(model, HubBeamModel):
+        raise ParameterError(
+            f"{what} needs a HubBeamModel, got {type(model).__name__}; build one with "
+            f"HubBeamModel.from_device(device, n_modes=1)."
+        )
+    if model.n_modes != 1:
+        raise ParameterError(
+            f"{what} is derived for the one-mode model of eq. (4), but the design model has "
+            f"n_modes = {model.n_modes}; design on HubBeamModel.from_device(..., n_modes=1) and "
+            f"simulate it on a plant with more modes to study spillover."
+        )
+
+
+@dataclass(frozen=True)
+class ControlledLagrangian:
+    """A controlled-Lagrangian controller designed on a one-mode model (eqs. 5–20).
+
+    Build it with :func:`design_controlled_lagrangian`. Coordinates are the
+    design model's ``q = (q_f, q_theta)`` [m, rad]; every method accepts
+    arrays with a trailing axis of length 2.
+
+    Attributes
+    ----------
+    model : HubBeamModel
+        The design model.
+    gains : Gains
+        Normalised gains.
+    gains_si : GainsSI
+        The same gains in SI.
+    target_angle : float
+        Hub set point theta_d [rad].
+    """
+
+    model: HubBeamModel
+    gains: Gains
+    gains_si: GainsSI
+    target_angle: float = 0.0
+    name: str = field(default="cl", init=False)
+
+    # Derived constants ---------------------------------------------------------------------
+    @property
+    def minv_hat(self) -> np.ndarray:
+        """``M-hat^-1 = [[a1, a2], [a2, a3]]`` of eq. (10)."""
+        g = self.gains_si
+        return np.array([[g.a1, g.a2], [g.a2, g.a3]])
+
+    @property
+    def m_hat(self) -> np.ndarray:
+        """The shaped mass matrix ``M-hat`` (inverse of eq. 10) [kg, kg m, kg m^2]."""
+        return np.linalg.inv(self.minv_hat)
+
+    @property
+    def D(self) -> float:
+        """``D = m11 a1 + m12 a2`` [-], the denominator of eqs. (11) and (19)."""
+        m, g = self.model.mass_matrix, self.gains_si
+        return float(m[0, 0] * g.a1 + m[0, 1] * g.a2)
+
+    @property
+    def c(self) -> float:
+        """``c = (m11 a2 + m12 a3) / D`` [rad/m]: the argument of F in eq. (11) is ``q_theta - c q_f``."""
+        m, g = self.model.mass_matrix, self.gains_si
+        return float((m[0, 0] * g.a2 + m[0, 1] * g.a3) / self.D)
+
+    @property
+    def w_hat(self) -> np.ndarray:
+        """Shaped control bundle ``W-hat = M-hat M^-1 W = (P_qf, P_qtheta)`` of eq. (12)."""
+        return self.m_hat @ np.linalg.solve(self.model.mass_matrix, np.array([0.0, 1.0]))
+
+    def _err(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1] != 2:
+            raise ParameterError(
+                f"q has {q.shape[-1]} entries in its last axis; the controller works on the "
+                f"design coordinates (q_f, q_theta)."
+            )
+        qf = q[..., 0]
+        s = q[..., 1] - self.target_angle - self.c * qf
+        return qf, s
+
+    # Energies (eqs. 17-19) ----------------------------------------------------------------
+    def shaped_potential(self, q: np.ndarray) -> np.ndarray:
+        """Shaped potential U-hat of eq. (19) [J] (error coordinates of eq. 5)."""
+        qf, s = self._err(q)
+        k1, k2 = self.model.K1, self.model.K2
+        return (0.5 * k1 * qf**2 - 0.25 * k2 * qf**4) / self.D + 0.5 * self.gains_si.eps * s**2
+
+    def shaped_kinetic(self, qdot: np.ndarray) -> np.ndarray:
+        """Shaped kinetic energy T-hat of eq. (18), ``1/2 qdot^T M-hat qdot`` [J]."""
+        qdot = np.asarray(qdot, dtype=float)
+        return 0.5 * np.einsum("...i,ij,...j->...", qdot, self.m_hat, qdot)
+
+    def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Shaped energy E-hat = T-hat + U-hat of eq. (17) [J]: the Lyapunov function."""
+        return self.shaped_kinetic(qdot) + self.shaped_potential(q)
+
+    def potential_gradient(self, q: np.ndarray) -> np.ndarray:
+        """g-hat = dU-hat/dq of eq. (19) [N, N m], shape ``(..., 2)``."""
+        qf, s = self._err(q)
+        k1, k2, eps = self.model.K1, self.model.K2, self.gains_si.eps
+        out = np.empty(np.shape(q))
+        out[..., 0] = (k1 * qf - k2 * qf**3) / self.D - eps * self.c * s
+        out[..., 1] = eps * s
+        return out
+
+    def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient of E-hat: ``(dE/dq, dE/dqdot) = (g-hat, M-hat qdot)``."""
+        return self.potential_gradient(q), np.asarray(qdot, dtype=float) @ self.m_hat
+
+    def energy_rate(self, qdot: np.ndarray) -> np.ndarray:
+        """Predicted dE-hat/dt on the matched closed loop, ``-omega (W-hat^T qdot)^2`` (eq. 16) [W]."""
+        return -self.gains_si.omega * (np.asarray(qdot, dtype=float) @ self.w_hat) ** 2
+
+    def describe(self) -> dict:
+        """JSON-friendly description (normalised and SI gains, set point)."""
+        return {
+            "controller": "controlled-lagrangian",
+            "gains": self.gains.to_dict(),
+            "gains_si": self.gains_si.to_dict(),
+            "target_angle_rad": self.target_angle,
+        }
+
+    # Control law (eqs. 13-15) --------------------------------------------------------------
+    def u_es(self, q: np.ndarray) -> np.ndarray:
+        """Energy-shaping control vector ``g - M M-hat^-1 g-hat`` of eq. (13), shape ``(..., 2)``.
+
+        Its first entry is the matching residual of eq. (9) (zero to round-off);
+        the second is the energy-shaping torque.
+        """
+        g = self.model.elastic_force(np.asarray(q, dtype=float))
+        mm = self.model.mass_matrix @ self.minv_hat
+        return g - self.potential_gradient(q) @ mm.T
+
+    def matching_residual(self, q: np.ndarray) -> np.ndarray:
+        """``W-perp [g - M M-hat^-1 g-hat]`` of eqs. (7)/(9) [N]: vanishes by construction."""
+        return self.u_es(q)[..., 0]
+
+    def tau(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Hub torque of eq. (15), ``tau = u_es + u_diss`` [N m].
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., 2)`` coordinates (q_f [m], q_theta [rad]).
+        qdot : array_like
+            ``(..., 2)`` velocities.
+
+        Returns
+        -------
+        numpy.ndarray
+            The torque, shape ``(...)``.
+        """
+        u_diss = -self.gains_si.omega * (np.asarray(qdot, dtype=float) @ self.w_hat)
+        return self.u_es(q)[..., 1] + u_diss
+
+    def feedback_law(self, n_plant_modes: int = 1) -> FeedbackLaw:
+        """The law of eq. (15) written as a :class:`FeedbackLaw` on a plant with N modes.
+
+        The controller measures the plant's first modal coordinate as q_f (a
+        modal filter) and the hub angle; see :func:`microbeam.feedback.embed_coordinates`.
+
+        Parameters
+        ----------
+        n_plant_modes : int
+            Modes of the plant it acts on.
+
+        Returns
+        -------
+        FeedbackLaw
+            Exactly the same torque as :meth:`tau` on the measured coordinates.
+        """
+        m, g = self.model.mass_matrix, self.gains_si
+        k1, k2 = self.model.K1, self.model.K2
+        alpha = m[0, 1] * g.a1 + m[1, 1] * g.a2  # (M M-hat^-1)_21
+        beta = m[0, 1] * g.a2 + m[1, 1] * g.a3  # (M M-hat^-1)_22
+        k_s = g.eps * (alpha * self.c - beta)  # coefficient of s
+        kq = np.array([-alpha * k1 / self.D - k_s * self.c, k_s])
+        kv = -g.omega * self.w_hat
+        p = embed_coordinates(1, n_plant_modes)
+        return FeedbackLaw(
+            kq=kq @ p,
+            kv=kv @ p,
+            q_ref=np.array([0.0, self.target_angle]) @ p,
+            cm=np.array([1.0, 0.0]) @ p,
+            kc=alpha * k2 / self.D,
+        )
+
+
+def design_controlled_lagrangian(
+    model: HubBeamModel,
+    gains: Gains,
+    *,
+    target_angle: float = 0.0,
+    check: bool = True,
+) -> ControlledLagrangian:
+    """Design the controlled-Lagrangian regulator of eqs. (5)–(20) on a one-mode model.
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        Design model (``n_modes = 1``).
+    gains : Gains
+        Normalised gains (abar of eq. 10, epsbar of eq. 20, omegabar of eq. 14).
+    target_angle : float, optional
+        Hub set point theta_d [rad] (eq. 5).
+    check : bool, optional
+        Refuse gains that violate eq. (26) (default). ``False`` designs anyway
+        (an expert's choice: the shaped energy is then not a Lyapunov function).
+
+    Returns
+    -------
+    ControlledLagrangian
+        The immutable controller.
+
+    Raises
+    ------
+    GainConditionError
+        If ``check`` and a condition of eq. (26) fails; the message names the
+        condition, its value and what to change.
+    ParameterError
+        If the model is not one-mode, ``gains`` is not :class:`Gains`, the
+        target is not finite, or ``M-hat`` is singular (``a1 a3 = a2^2``) or
+        ``D = 0``.
+    """
+    require_one_mode(model, "design_controlled_lagrangian")
+    if not isinstance(gains, Gains):
+        raise ParameterError(
+            f"gains must be a microbeam.Gains, got {type(gains).__name__}; "
+            f"e.g. Gains(abar=(1, 1, 1), epsbar=1, omegabar=0.2)."
+        )
+    target_angle = float(target_angle)
+    if not np.isfinite(target_angle):
+        raise ParameterError(f"target_angle = {target_angle!r} must be finite (radians).")
+    if check:
+        from microbeam.control.stability import check_gains
+
+        check_gains(model, gains).raise_if_invalid()
+    si = gains.to_si(model)
+    m = model.mass_matrix
+    det = si.a1 * si.a3 - si.a2**2
+    if det == 0 or abs(det) < 1e-14 * abs(si.a1 * si.a3):
+        raise ParameterError(
+            f"M-hat^-1 = [[a1, a2], [a2, a3]] is singular (a1 a3 - a2^2 = {det:.3e}); "
+            f"change abar so that abar1 abar3 != abar2^2 (M^-1)_12^2 / ((M^-1)_11 (M^-1)_22)."
+        )
+    if m[0, 0] * si.a1 + m[0, 1] * si.a2 == 0:
+        raise ParameterError(
+            "D = m11 a1 + m12 a2 = 0: the shaped potential of eq. (11) is undefined; change abar1 "
+            "or abar2."
+        )
+    return ControlledLagrangian(model=model, gains=gains, gains_si=si, target_angle=target_angle)

@@ -1,0 +1,109 @@
+"""The common form of every feedback law of the package, in plant coordinates (SI).
+
+Every controller of :mod:`microbeam.control` (controlled Lagrangian, PD, LQR)
+reduces on a given plant to
+
+    tau = kq . (q - q_ref) + kv . qdot + kc (cm . q)^3 + tau0,
+
+a linear state feedback plus the cubic term of the shaped potential (eq. 19).
+The integrators compile exactly this form, so any controller runs on any plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from microbeam.errors import ParameterError
+
+__all__ = ["FeedbackLaw", "embed_coordinates"]
+
+
+def _vec(name: str, value, n: int) -> np.ndarray:
+    a = np.array(value, dtype=float).reshape(-1)
+    if a.shape != (n,):
+        raise ParameterError(f"FeedbackLaw.{name} has shape {a.shape}; expected ({n},).")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"FeedbackLaw.{name} = {a!r} has non-finite entries.")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class FeedbackLaw:
+    """Polynomial state feedback in plant coordinates (SI).
+
+    Attributes
+    ----------
+    kq : numpy.ndarray
+        ``(n,)`` position gains [N m/m, N m/rad].
+    kv : numpy.ndarray
+        ``(n,)`` velocity gains [N m s/m, N m s/rad].
+    q_ref : numpy.ndarray
+        ``(n,)`` set point [m, rad] (zero deflection, target hub angle).
+    cm : numpy.ndarray
+        ``(n,)`` selector of the coordinate in the cubic term [-].
+    kc : float
+        Cubic gain [N m / m^3].
+    tau0 : float
+        Constant torque [N m].
+    """
+
+    kq: np.ndarray
+    kv: np.ndarray
+    q_ref: np.ndarray
+    cm: np.ndarray
+    kc: float = 0.0
+    tau0: float = 0.0
+
+    def __post_init__(self) -> None:
+        n = np.size(self.kq)
+        for name in ("kq", "kv", "q_ref", "cm"):
+            object.__setattr__(self, name, _vec(name, getattr(self, name), n))
+        for name in ("kc", "tau0"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v):
+                raise ParameterError(f"FeedbackLaw.{name} = {v!r} is not finite.")
+            object.__setattr__(self, name, v)
+
+    @property
+    def n_dof(self) -> int:
+        """Number of plant coordinates."""
+        return self.kq.size
+
+    def torque(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Hub torque tau [N m] at states ``(..., n)`` (vectorised)."""
+        q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
+        return (q - self.q_ref) @ self.kq + qdot @ self.kv + self.kc * (q @ self.cm) ** 3 + self.tau0
+
+
+def embed_coordinates(n_design_modes: int, n_plant_modes: int) -> np.ndarray:
+    """Matrix mapping plant coordinates to the coordinates a controller was designed on.
+
+    The controller measures the first ``n_design_modes`` modal coordinates of
+    the plant (a modal filter) and the hub angle; higher plant modes are not
+    seen (spillover).
+
+    Parameters
+    ----------
+    n_design_modes : int
+        Modes of the design model.
+    n_plant_modes : int
+        Modes of the plant, >= ``n_design_modes``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_design_modes + 1, n_plant_modes + 1)`` selection matrix P with
+        ``q_design = P q_plant``.
+    """
+    if n_plant_modes < n_design_modes:
+        raise ParameterError(
+            f"The plant has {n_plant_modes} mode(s) but the controller was designed on "
+            f"{n_design_modes}; simulate a plant with at least {n_design_modes} modes."
+        )
+    p = np.zeros((n_design_modes + 1, n_plant_modes + 1))
+    p[:n_design_modes, :n_design_modes] = np.eye(n_design_modes)
+    p[-1, -1] = 1.0
+    return p

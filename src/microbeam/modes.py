@@ -1,0 +1,165 @@
+"""Clamped-free Euler–Bernoulli modes, evaluated stably at high order (eq. 3).
+
+The assumed modes phi_r of eq. (3) are the eigenfunctions of a clamped-free
+Euler–Bernoulli beam,
+
+    phi(xi) = cosh(z) - cos(z) - sigma (sinh(z) - sin(z)),   z = beta_r L xi,
+    sigma = (cosh(beta L) + cos(beta L)) / (sinh(beta L) + sin(beta L)),
+
+with ``xi = x / L`` and ``beta_r L`` the roots of ``1 + cos x cosh x = 0``.
+This textbook form cancels two numbers of size ``e^{beta L}`` and loses all
+digits above ``beta L ~ 20``. Here it is rewritten with exponentials that
+never grow:
+
+    cosh z - sigma sinh z = (1 + sigma)/2 e^{-z} + (1 - sigma)/2 e^{z},
+    (1 - sigma) e^{z} = 2 (sin b - cos b - e^{-b}) e^{z - b} / (1 - e^{-2b} + 2 e^{-b} sin b),
+
+where ``b = beta L`` and ``z <= b``, so every term is O(1). The modes are
+normalised so that ``int_0^1 phi_r^2 dxi = 1`` (``int_0^L phi_r^2 dx = L``; the
+tip value is ``2 (-1)^(r+1)``), making the modal coordinate q_r a length.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+from scipy.optimize import brentq
+
+from microbeam.errors import ParameterError
+
+__all__ = ["clamped_free_betas", "gauss_legendre_grid", "mode_shapes"]
+
+
+def _check_n_modes(n_modes: int) -> int:
+    if isinstance(n_modes, bool) or not isinstance(n_modes, int | np.integer) or n_modes < 1:
+        raise ParameterError(
+            f"n_modes = {n_modes!r} must be a positive integer (the number of assumed modes N)."
+        )
+    return int(n_modes)
+
+
+@lru_cache(maxsize=64)
+def _betas(n_modes: int) -> tuple[float, ...]:
+    roots = []
+    for r in range(1, n_modes + 1):
+        # 1 + cos x cosh x = 0  <=>  cos x + sech x = 0: well scaled for every x.
+        lo, hi = (r - 0.5) * math.pi - 0.5, (r - 0.5) * math.pi + 0.5
+        if r == 1:
+            lo, hi = 1.0, 2.5
+        roots.append(brentq(lambda x: math.cos(x) + 1.0 / math.cosh(x), lo, hi, xtol=1e-15))
+    return tuple(roots)
+
+
+def clamped_free_betas(n_modes: int) -> np.ndarray:
+    """Roots beta_r L of the clamped-free frequency equation 1 + cos x cosh x = 0.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of roots N (>= 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` array of beta_r L [-]: 1.87510407, 4.69409113, 7.85475744, ...
+
+    Notes
+    -----
+    The equation is solved as ``cos x + sech x = 0`` by Brent's method in
+    brackets around ``(r - 1/2) pi``, which stays well conditioned for any r.
+    The clamped-free natural frequencies are
+    ``omega_r = (beta_r L)^2 sqrt(E I / (rho A L^4))``.
+    """
+    return np.array(_betas(_check_n_modes(n_modes)))
+
+
+def mode_shapes(n_modes: int, xi: np.ndarray, max_derivative: int = 4) -> np.ndarray:
+    """Normalised clamped-free mode shapes and their derivatives with respect to xi = x/L.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of modes N.
+    xi : array_like
+        Points in [0, 1] (nondimensional abscissa x / L).
+    max_derivative : int, optional
+        Highest derivative k returned (0 to 4).
+
+    Returns
+    -------
+    numpy.ndarray
+        Array ``D`` of shape ``(max_derivative + 1, N, len(xi))`` with
+        ``D[k, r, j] = d^k phi_r / d xi^k (xi_j)`` [-]. Derivatives with respect
+        to x are ``D[k] / L^k``.
+
+    Notes
+    -----
+    Implements the assumed modes of eq. (3) in the overflow-free form given in
+    the module docstring; accurate to round-off for N up to at least 40.
+    """
+    n_modes = _check_n_modes(n_modes)
+    if not 0 <= max_derivative <= 4:
+        raise ParameterError(f"max_derivative = {max_derivative!r} must be between 0 and 4.")
+    xi = np.atleast_1d(np.asarray(xi, dtype=float))
+    if np.any(xi < 0.0) or np.any(xi > 1.0) or not np.all(np.isfinite(xi)):
+        raise ParameterError("mode_shapes: every xi must lie in [0, 1] (xi = x / L).")
+    out = np.empty((max_derivative + 1, n_modes, xi.size))
+    for r, b in enumerate(clamped_free_betas(n_modes)):
+        sb, cb, eb = math.sin(b), math.cos(b), math.exp(-b)
+        one_minus_sigma = _one_minus_sigma(b)
+        sigma = 1.0 - one_minus_sigma
+        z = b * xi
+        em = 0.5 * (1.0 + sigma) * np.exp(-z)  # coefficient of e^{-z}
+        ep = (sb - cb - eb) * np.exp(z - b) / (1.0 - eb * eb + 2.0 * eb * sb)  # (1-sigma)/2 e^z
+        cz, sz = np.cos(z), np.sin(z)
+        for k in range(max_derivative + 1):
+            # d^k/dz^k of -cos z + sigma sin z: cycle of period 4.
+            trig = (-cz, sz, cz, -sz)[k % 4] + sigma * (sz, cz, -sz, -cz)[k % 4]
+            out[k, r] = b**k * ((-1.0) ** k * em + ep + trig)
+    return out
+
+
+def _one_minus_sigma(b: float) -> float:
+    """1 - sigma computed without cancellation (see the module docstring)."""
+    sb, cb, eb = math.sin(b), math.cos(b), math.exp(-b)
+    # 1 - sigma = (sinh b + sin b - cosh b - cos b) / (sinh b + sin b)
+    return 2.0 * eb * (sb - cb - eb) / (1.0 - eb * eb + 2.0 * eb * sb)
+
+
+@lru_cache(maxsize=16)
+def _gl(n_panels: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(order)
+    edges = np.linspace(0.0, 1.0, n_panels + 1)
+    half = 0.5 * np.diff(edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    nodes = (mid[:, None] + half[:, None] * x[None, :]).ravel()
+    weights = (half[:, None] * w[None, :]).ravel()
+    nodes.setflags(write=False)
+    weights.setflags(write=False)
+    return nodes, weights
+
+
+def gauss_legendre_grid(n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Composite Gauss–Legendre nodes and weights on [0, 1] for the modal integrals.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of modes N; the grid is refined with N so that products of four
+        mode derivatives (the quartic energy of eq. 1) are integrated to round-off.
+
+    Returns
+    -------
+    nodes, weights : numpy.ndarray
+        Read-only arrays; ``sum(weights * f(nodes))`` approximates ``int_0^1 f``.
+
+    Notes
+    -----
+    A product of four modes oscillates with wavenumber up to ``4 beta_N``; with
+    ``max(8, 2 N)`` panels of 20 points the rule is exact for polynomials of
+    degree 39 on each panel, far beyond what that oscillation needs.
+    """
+    n_modes = _check_n_modes(n_modes)
+    return _gl(max(8, 2 * n_modes), 20)

@@ -1,0 +1,188 @@
+"""Potential-energy formulations of the microbeam (eq. 1 and its size-dependent relatives).
+
+Every theory here is written as one energy density in the transverse
+deflection w(x) of the beam,
+
+    U = int_0^L [ 1/2 c22 w''^2 + 1/2 c33 w'''^2 + 1/2 c24 w'' w''''
+                  + d1111 w'^4 + d1122 w'^2 w''^2 + d1113 w'^3 w''' ] dx,
+
+so that the Rayleigh–Ritz assembly in :mod:`microbeam.model` is shared. The
+theories differ only in the coefficients (SI units: c in N m^2 or N m^4,
+d in N or N m^2):
+
+``paper``
+    Eq. (1) exactly as written, with its strain-gradient length scale l
+    (``Device.length_scale``): c22 = EI, c24 = EI l^2, d1111 = EA/8,
+    d1122 = d1113 = EA l^2 / 4. Note that for any w with w'(0) = 0 and
+    w''(L) = 0 (every clamped-free mode) ``int w'^3 w''' = -3 int w'^2 w''^2``, so the
+    l^2 part of the quartic energy is *negative* (softening); and
+    ``int w'' w''''`` carries the boundary term ``-w''(0) w'''(0)``, so c24 can make
+    the linear stiffness of the higher modes indefinite when l is large.
+``classical``
+    l = 0: c22 = EI, d1111 = EA/8 (von Karman mid-plane stretching).
+``couple-stress``
+    Modified couple stress theory (Yang et al. 2002; Park & Gao 2006):
+    c22 = EI + mu A l^2 with mu = E / (2 (1 + nu)), d1111 = EA/8. Every natural
+    frequency scales by ``sqrt(1 + 6 (l/h)^2 / (1 + nu))``.
+``strain-gradient``
+    Strain gradient theory of Lam et al. (2003) for an Euler–Bernoulli beam
+    (Kong et al. 2009) with the three length scales l0, l1, l2:
+    c22 = EI + mu A (2 l0^2 + 8/15 l1^2 + l2^2), c33 = mu I (2 l0^2 + 4/5 l1^2),
+    and, for the mid-plane strain eps0 = w'^2 / 2 whose axial gradient is
+    w' w'', d1111 = EA/8 and d1122 = mu A (2 l0^2 + 4/5 l1^2) / 2 (Poisson effect
+    neglected as in Kong et al.). With l0 = l1 = 0 it reduces to couple-stress.
+
+Boundary conditions implied by Rayleigh–Ritz with clamped-free modes
+------------------------------------------------------------------
+Rayleigh–Ritz needs only the essential conditions w(0) = w'(0) = 0, which
+every mode satisfies. The natural conditions of the higher-order theories
+(e.g. the extra moment condition of the strain-gradient beam at x = L, or a
+higher-order condition w''(0) = 0 at the clamp) are *not* imposed by the basis:
+the discrete model approximates the beam whose higher-order boundary
+conditions are the natural (free) ones of the energy as written, and for the
+``paper`` theory the energy functional is used as written, boundary terms
+included. For classical, couple-stress and strain-gradient theories the basis
+functions are the exact classical modes; only for the classical theory are
+they the exact eigenfunctions of the locked-hub problem.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from microbeam.errors import ParameterError
+from microbeam.params import Device
+
+__all__ = ["THEORIES", "EnergyCoefficients", "energy_coefficients", "with_length_scale"]
+
+
+@dataclass(frozen=True)
+class EnergyCoefficients:
+    """Coefficients of the shared energy density (see the module docstring), SI units.
+
+    Parameters
+    ----------
+    c22 : float
+        Bending rigidity multiplying ``1/2 w''^2`` [N m^2].
+    c33 : float
+        Higher-order rigidity multiplying ``1/2 w'''^2`` [N m^4].
+    c24 : float
+        Coefficient of ``1/2 w'' w''''`` [N m^4] (eq. 1's ``EI l^2``).
+    d1111 : float
+        Coefficient of ``w'^4`` [N] (``EA/8`` for mid-plane stretching).
+    d1122 : float
+        Coefficient of ``w'^2 w''^2`` [N m^2].
+    d1113 : float
+        Coefficient of ``w'^3 w'''`` [N m^2].
+    """
+
+    c22: float
+    c33: float = 0.0
+    c24: float = 0.0
+    d1111: float = 0.0
+    d1122: float = 0.0
+    d1113: float = 0.0
+
+
+def _paper(d: Device) -> EnergyCoefficients:
+    ei, ea, l2 = d.youngs_modulus * d.second_moment, d.youngs_modulus * d.area, d.length_scale**2
+    return EnergyCoefficients(
+        c22=ei, c24=ei * l2, d1111=ea / 8.0, d1122=ea * l2 / 4.0, d1113=ea * l2 / 4.0
+    )
+
+
+def _classical(d: Device) -> EnergyCoefficients:
+    return EnergyCoefficients(
+        c22=d.youngs_modulus * d.second_moment, d1111=d.youngs_modulus * d.area / 8.0
+    )
+
+
+def _couple_stress(d: Device) -> EnergyCoefficients:
+    ei = d.youngs_modulus * d.second_moment
+    return EnergyCoefficients(
+        c22=ei + d.shear_modulus * d.area * d.length_scale**2,
+        d1111=d.youngs_modulus * d.area / 8.0,
+    )
+
+
+def _strain_gradient(d: Device) -> EnergyCoefficients:
+    mu, a, i = d.shear_modulus, d.area, d.second_moment
+    bend = 2.0 * d.l0**2 + 8.0 / 15.0 * d.l1**2 + d.l2**2
+    grad = 2.0 * d.l0**2 + 4.0 / 5.0 * d.l1**2
+    return EnergyCoefficients(
+        c22=d.youngs_modulus * i + mu * a * bend,
+        c33=mu * i * grad,
+        d1111=d.youngs_modulus * a / 8.0,
+        d1122=0.5 * mu * a * grad,
+    )
+
+
+#: Registry of potential-energy formulations: name -> coefficient builder.
+THEORIES: dict[str, Callable[[Device], EnergyCoefficients]] = {
+    "paper": _paper,
+    "classical": _classical,
+    "couple-stress": _couple_stress,
+    "strain-gradient": _strain_gradient,
+}
+
+
+def check_theory(theory: str) -> str:
+    """Return ``theory`` if it is a registered name, else raise :class:`ParameterError`."""
+    if theory not in THEORIES:
+        raise ParameterError(
+            f"Unknown theory {theory!r}; valid theories are {', '.join(THEORIES)}."
+        )
+    return theory
+
+
+def energy_coefficients(device: Device, theory: str = "paper") -> EnergyCoefficients:
+    """Energy-density coefficients of eq. (1) (or a related theory) for a device.
+
+    Parameters
+    ----------
+    device : Device
+        The device (SI).
+    theory : str
+        ``"paper"``, ``"classical"``, ``"couple-stress"`` or ``"strain-gradient"``.
+
+    Returns
+    -------
+    EnergyCoefficients
+        The coefficients in SI units.
+    """
+    return THEORIES[check_theory(theory)](device)
+
+
+def with_length_scale(device: Device, theory: str, length_scale: float) -> Device:
+    """Set the material length scale(s) that ``theory`` uses to ``length_scale`` [m].
+
+    ``paper`` and ``couple-stress`` use ``Device.length_scale``; ``strain-gradient``
+    uses l0 = l1 = l2 = ``length_scale`` (the common single-scale assumption);
+    ``classical`` ignores length scales and refuses a non-zero one.
+
+    Parameters
+    ----------
+    device : Device
+        Device to modify.
+    theory : str
+        Theory name.
+    length_scale : float
+        Length scale [m], >= 0.
+
+    Returns
+    -------
+    Device
+        The modified device.
+    """
+    check_theory(theory)
+    if theory == "classical":
+        if length_scale != 0.0:
+            raise ParameterError(
+                f"theory 'classical' has no length scale, but length_scale = {length_scale!r} "
+                f"was given; choose 'paper', 'couple-stress' or 'strain-gradient'."
+            )
+        return device
+    if theory == "strain-gradient":
+        return device.replace(l0=length_scale, l1=length_scale, l2=length_scale)
+    return device.replace(length_scale=length_scale)
