@@ -123,9 +123,7 @@ def nondim_system(plant: Plant | HubBeamModel, law: FeedbackLaw) -> NondimSystem
     c_nd = np.zeros((n, n, n, n))
     sf = s[:N]
     c_nd[:N, :N, :N, :N] = (
-        model.cubic_coefficients
-        * sf[:, None, None, None] * sf[None, :, None, None] * sf[None, None, :, None] * sf[None, None, None, :]
-        / sc.energy
+        np.einsum("rstu,r,s,t,u->rstu", model.cubic_coefficients, sf, sf, sf, sf) / sc.energy
     )
     b = np.zeros(n)
     b[-1] = 1.0  # S W tau_ref / E0 = e_theta

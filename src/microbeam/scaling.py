@@ -86,5 +86,5 @@ class Scales:
         return np.asarray(y, dtype=float) * self.state
 
     def hessian_scaling(self, model: HubBeamModel) -> np.ndarray:
-        """Diagonal T with ``T H T`` the nondimensional Hessian of an energy H in SI (positions, velocities)."""
+        """Diagonal T such that ``T H T`` is the nondimensional Hessian of an SI energy H."""
         return np.diag(self.state / np.sqrt(self.energy))
