@@ -1,0 +1,22 @@
+"""Controllers: controlled Lagrangian (eqs. 5-20), its stability certificate (eqs. 21-26), baselines."""
+
+from microbeam.control.baselines import LQR, PD, design_lqr, design_pd
+from microbeam.control.gains import DEFAULT_GAINS, Gains, GainsSI
+from microbeam.control.lagrangian import ControlledLagrangian, design_controlled_lagrangian
+from microbeam.control.stability import Condition, GainCheck, check_gains, shaped_hessian
+
+__all__ = [
+    "DEFAULT_GAINS",
+    "LQR",
+    "PD",
+    "Condition",
+    "ControlledLagrangian",
+    "GainCheck",
+    "Gains",
+    "GainsSI",
+    "check_gains",
+    "design_controlled_lagrangian",
+    "design_lqr",
+    "design_pd",
+    "shaped_hessian",
+]
