@@ -37,7 +37,7 @@ ModesOpt = Annotated[int | None, typer.Option("--modes", help="Number of assumed
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
 
 
-class ExitWith(Exception):
+class CliExitError(Exception):
     """Leave the CLI with a status and a one-line message on stderr."""
 
     def __init__(self, code: int, message: str) -> None:
@@ -209,7 +209,8 @@ def design_cmd(
             t.add_row(c.equation, c.expression, f"{c.value:.4e} {c.unit}", f"{c.margin:.4g}",
                       "[green]yes[/green]" if c.holds else "[red]NO[/red]")
         console.print(t)
-        console.print("Hessian (21) eigenvalues, SI: " + ", ".join(f"{v:.4e}" for v in chk.hessian_eigenvalues))
+        console.print("Hessian (21) eigenvalues, SI: "
+                      + ", ".join(f"{v:.4e}" for v in chk.hessian_eigenvalues))
         console.print("Hessian (21) eigenvalues, nondimensional: "
                       + ", ".join(f"{v:.4g}" for v in chk.hessian_eigenvalues_scaled))
         lo, hi = chk.convex_interval
@@ -217,14 +218,17 @@ def design_cmd(
         console.print("Nominal closed-loop eigenvalues [1/s]: "
                       + ", ".join(f"{v.real:.5g}{v.imag:+.5g}j" for v in lin.eigenvalues))
     if not chk.valid:
-        raise ExitWith(3, "invalid gains, violated conditions:\n" + "\n".join(
+        raise CliExitError(3, "invalid gains, violated conditions:\n" + "\n".join(
             f"  {c.equation} {c.expression}: value {c.value:.4g} {c.unit} ({c.hint})"
             for c in chk.violated))
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``microbeam`` console script."""
-    import microbeam.cli_more  # noqa: F401  (registers the simulation and analysis commands)
+    import importlib
+
+    for module in ("cli_more", "cli_robustness", "cli_sweep"):  # register the other commands
+        importlib.import_module(f"microbeam.{module}")
 
     cmd = typer.main.get_command(app)
     args = sys.argv[1:] if argv is None else argv
@@ -241,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         sys.stderr.write("microbeam: aborted\n")
         return 130
-    except ExitWith as exc:
+    except CliExitError as exc:
         sys.stderr.write(f"microbeam: {exc}\n")
         return exc.code
     except GainConditionError as exc:

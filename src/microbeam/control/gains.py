@@ -140,8 +140,11 @@ class Gains:
         return f"abar=({a}), epsbar={self.epsbar:g}, omegabar={self.omegabar:g}"
 
 
-#: Default gains of the paper's reproduction (Figures 3 and 4), chosen by
-#: :func:`microbeam.robustness.calibrate_default_gains` so that the critical beam-length
-#: error of the fixed-gain closed loop lies in (-0.08, -0.07) as the paper reports.
-#: See docs/gains.md for how they were found. Figure 2 uses the same with omegabar = 0.
-DEFAULT_GAINS = Gains(abar=(1.0, 1.0, 1.0), epsbar=1.0, omegabar=0.2)
+#: Default gains of the paper's reproduction (Figures 2-4) -- the one place they are kept.
+#: abar2 was found by :func:`microbeam.robustness.calibrate_default_gains` (Brent's method on
+#: abar2 with abar1 = abar3 = 1) so that the critical beam-length error of the fixed-gain
+#: closed loop is -0.075, in the middle of the paper's (-0.08, -0.07); the value is rounded to
+#: 5 digits (critical error -0.075001). epsbar and omegabar do not move the critical error;
+#: omegabar = 0.2 maximises the slowest nominal decay rate among the values tried (docs/gains.md).
+#: Figure 2 uses the same gains with omegabar = 0.
+DEFAULT_GAINS = Gains(abar=(1.0, 1.9136, 1.0), epsbar=1.0, omegabar=0.2)

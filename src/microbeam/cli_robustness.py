@@ -1,0 +1,1 @@
+"""Robustness commands of the ``microbeam`` CLI (robustness, montecarlo, spillover)."""

@@ -1,0 +1,1 @@
+"""The ``microbeam sweep`` command (batched sweeps into a resumable Zarr store)."""

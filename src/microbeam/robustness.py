@@ -1,0 +1,421 @@
+"""Robust stability under structured uncertainty (section 4, eqs. 27–34; section 5, Figure 4).
+
+The plant is re-derived at a perturbed parameter value ``p = p0 (1 + delta)``
+(eq. 28) while the controller stays designed on the nominal model. Stability
+of the fixed-gain closed loop is decided by the eigenvalues of its
+linearisation (:func:`microbeam.closed_loop.linearize`); the critical deltas
+are the nearest zeros of the largest real part on either side of 0, found by
+bracketing on a grid and Brent's method.
+
+The paper's own robustness test (eqs. 32–34) maps the uncertainty onto the
+controlled Lagrangian: with ``M_p = M + M~`` and ``g_p = g + g~`` the matched
+closed loop becomes
+
+    (M-hat + M-hat M^-1 M~) q'' + (g-hat + M-hat M^-1 g~) = W-hat u_diss,
+
+and eq. (34) asks that the Hessian ``blockdiag(d(g-hat + M-hat M^-1 g~)/dq,
+M-hat + M-hat M^-1 M~)`` be positive definite. Neither block is symmetric in
+general (the perturbed loop is not Lagrangian: circulatory forces appear), so
+"positive definite" is read here as ``x^T A x > 0`` for all x, i.e. the
+symmetric part is positive definite; :func:`paper_condition` reports that
+verdict and how asymmetric the blocks are. It is neither necessary nor
+sufficient for stability of a non-symmetric system, which is why the
+eigenvalue result is computed beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from microbeam.closed_loop import Controller, linearize
+from microbeam.control.gains import Gains
+from microbeam.control.lagrangian import ControlledLagrangian, design_controlled_lagrangian
+from microbeam.errors import ParameterError
+from microbeam.model import HubBeamModel
+from microbeam.params import PARAMETER_NAMES
+from microbeam.plant import Plant
+
+__all__ = [
+    "CriticalPerturbation",
+    "RobustnessResult",
+    "calibrate_default_gains",
+    "critical_lower_length",
+    "critical_perturbations",
+    "max_real_part",
+    "paper_condition",
+]
+
+
+def _check_param(name: str, model: HubBeamModel) -> None:
+    if name not in PARAMETER_NAMES:
+        raise ParameterError(
+            f"Unknown parameter {name!r}; valid names are {', '.join(PARAMETER_NAMES)}."
+        )
+    if getattr(model.device, name) == 0.0:
+        raise ParameterError(
+            f"Parameter {name!r} is 0 on the nominal device, so a relative change p0 (1 + delta) "
+            f"does nothing; give it a nonzero nominal value (e.g. in the config file)."
+        )
+
+
+def perturbed_plant(model: HubBeamModel, name: str, delta: float, n_modes: int | None = None) -> Plant:
+    """Plant re-derived with ``name`` changed by ``delta`` (eq. 28), N modes (default: the model's)."""
+    base = Plant.from_device(model.device, n_modes or model.n_modes, model.theory)
+    return base if delta == 0 else base.perturbed(name, delta)
+
+
+def max_real_part(
+    model: HubBeamModel, controller: Controller, name: str, delta: float, *, n_modes: int | None = None
+) -> tuple[float, complex]:
+    """Largest real part of the closed-loop eigenvalues for one perturbation.
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        Nominal (design) model.
+    controller : Controller
+        Controller designed on ``model``.
+    name : str
+        Perturbed parameter (:data:`microbeam.params.PARAMETER_NAMES`).
+    delta : float
+        Relative change [-].
+    n_modes : int, optional
+        Modes of the plant (spillover); default the model's.
+
+    Returns
+    -------
+    tuple
+        ``(max real part / omega_1, eigenvalue [1/s])``: the real part normalised by
+        the nominal first frequency, and the eigenvalue that attains it.
+    """
+    lin = linearize(perturbed_plant(model, name, delta, n_modes), controller)
+    ev = lin.eigenvalues[0]
+    return float(ev.real / model.omega1), complex(ev)
+
+
+@dataclass(frozen=True)
+class CriticalPerturbation:
+    """Where the fixed-gain closed loop loses stability on one side of delta = 0.
+
+    Attributes
+    ----------
+    delta : float
+        Critical relative change [-] (to ``xtol``).
+    crossing : str
+        ``"hopf"`` (a complex pair crosses: flutter) or ``"divergence"`` (a real eigenvalue).
+    frequency_rad_s : float
+        Imaginary part of the crossing eigenvalue [rad/s] (0 for divergence).
+    """
+
+    delta: float
+    crossing: str
+    frequency_rad_s: float
+
+
+@dataclass(frozen=True)
+class RobustnessResult:
+    """Result of :func:`critical_perturbations`.
+
+    Attributes
+    ----------
+    param : str
+        Parameter perturbed.
+    deltas : numpy.ndarray
+        Grid of relative changes.
+    max_real : numpy.ndarray
+        Largest closed-loop real part on the grid, normalised by omega_1 [-].
+    lower, upper : CriticalPerturbation or None
+        Nearest critical change below / above 0 within the range (None if none).
+    paper_condition : numpy.ndarray
+        Verdict of eq. (34) on the grid (True: the paper's condition holds).
+    nominal_stable : bool
+        Whether the nominal closed loop (delta = 0) is asymptotically stable.
+    """
+
+    param: str
+    deltas: np.ndarray
+    max_real: np.ndarray
+    lower: CriticalPerturbation | None
+    upper: CriticalPerturbation | None
+    paper_condition: np.ndarray
+    nominal_stable: bool
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Eigenvalue verdict on the grid (max real part < 0)."""
+        return self.max_real < 0
+
+    def agreement(self) -> dict:
+        """Where the paper's condition and the eigenvalues agree, and where it is only sufficient or fails.
+
+        Returns
+        -------
+        dict
+            Counts and delta ranges of: both stable, both unstable, paper says
+            stable but the loop is unstable (the condition *fails*), paper says
+            nothing but the loop is stable (the condition is only *sufficient*).
+        """
+        st, pc = self.stable, self.paper_condition
+
+        def span(mask):
+            return [float(self.deltas[mask].min()), float(self.deltas[mask].max())] if mask.any() else None
+
+        return {
+            "agree_stable": int(np.sum(st & pc)),
+            "agree_unstable": int(np.sum(~st & ~pc)),
+            "paper_fails": int(np.sum(~st & pc)),
+            "paper_fails_range": span(~st & pc),
+            "paper_only_sufficient": int(np.sum(st & ~pc)),
+            "paper_only_sufficient_range": span(st & ~pc),
+        }
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict with the keys of the CLI's ``--json`` output."""
+        def side(c):
+            return (None, None, None) if c is None else (c.delta, c.crossing, c.frequency_rad_s)
+
+        lo, hi = side(self.lower), side(self.upper)
+        return {
+            "param": self.param,
+            "critical_lower": lo[0],
+            "critical_upper": hi[0],
+            "crossing_lower": lo[1],
+            "crossing_upper": hi[1],
+            "frequency_lower_rad_s": lo[2],
+            "frequency_upper_rad_s": hi[2],
+            "nominal_stable": self.nominal_stable,
+            "paper_condition": {
+                "holds_everywhere": bool(self.paper_condition.all()),
+                "holds_nowhere": bool(not self.paper_condition.any()),
+                **self.agreement(),
+            },
+            "deltas": self.deltas.tolist(),
+            "max_real_over_omega1": self.max_real.tolist(),
+            "paper_condition_grid": self.paper_condition.tolist(),
+        }
+
+
+def _crossing(model, controller, name, a, b, fa, xtol, n_modes) -> CriticalPerturbation:
+    def f(d):
+        return max_real_part(model, controller, name, d, n_modes=n_modes)[0]
+
+    root = brentq(f, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps)
+    # classify with the eigenvalue just on the unstable side of the root
+    unstable_side = b if fa < 0 else a
+    probe = root + math.copysign(min(xtol, abs(unstable_side - root)), unstable_side - root)
+    _, ev = max_real_part(model, controller, name, probe, n_modes=n_modes)
+    scale = abs(model.omega1)
+    hopf = abs(ev.imag) > 1e-6 * scale
+    return CriticalPerturbation(delta=float(root), crossing="hopf" if hopf else "divergence",
+                                frequency_rad_s=float(abs(ev.imag)) if hopf else 0.0)
+
+
+def critical_perturbations(
+    model: HubBeamModel,
+    controller: Controller,
+    name: str,
+    *,
+    delta_range: tuple[float, float] = (-0.5, 0.5),
+    n_grid: int = 201,
+    xtol: float = 1e-6,
+    n_modes: int | None = None,
+) -> RobustnessResult:
+    """Critical relative changes of one parameter for a fixed-gain controller.
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        Nominal design model.
+    controller : Controller
+        Controller designed on ``model`` (kept fixed).
+    name : str
+        Parameter (:data:`microbeam.params.PARAMETER_NAMES`).
+    delta_range : tuple of float
+        ``(lo, hi)`` with ``-1 < lo < 0 < hi``.
+    n_grid : int
+        Grid points for bracketing (the nearest sign change on each side of 0 is refined).
+    xtol : float
+        Absolute tolerance of the critical delta.
+    n_modes : int, optional
+        Modes of the plant (spillover); default the model's.
+
+    Returns
+    -------
+    RobustnessResult
+        Curve of the largest real part, critical deltas with crossing kind and frequency,
+        and the paper's condition of eq. (34) on the same grid.
+    """
+    _check_param(name, model)
+    lo, hi = (float(x) for x in delta_range)
+    if not (-1 < lo < 0 < hi and math.isfinite(hi)):
+        raise ParameterError(
+            f"delta_range = {delta_range!r} must satisfy -1 < lo < 0 < hi (relative changes)."
+        )
+    if n_grid < 5:
+        raise ParameterError(f"n_grid = {n_grid!r} must be >= 5.")
+    deltas = np.union1d(np.linspace(lo, hi, n_grid), [0.0])
+    mr = np.array([max_real_part(model, controller, name, d, n_modes=n_modes)[0] for d in deltas])
+    i0 = int(np.searchsorted(deltas, 0.0))
+    nominal_stable = bool(mr[i0] < 0)
+    lower = upper = None
+    if nominal_stable:
+        for j in range(i0, 0, -1):
+            if mr[j - 1] >= 0:
+                lower = _crossing(model, controller, name, deltas[j - 1], deltas[j], mr[j - 1], xtol, n_modes)
+                break
+        for j in range(i0, deltas.size - 1):
+            if mr[j + 1] >= 0:
+                upper = _crossing(model, controller, name, deltas[j], deltas[j + 1], mr[j], xtol, n_modes)
+                break
+    if isinstance(controller, ControlledLagrangian) and (n_modes or model.n_modes) == 1:
+        pc = np.array([paper_condition(model, controller, name, d).holds for d in deltas])
+    else:
+        pc = np.zeros(deltas.size, dtype=bool)
+    return RobustnessResult(param=name, deltas=deltas, max_real=mr, lower=lower, upper=upper,
+                            paper_condition=pc, nominal_stable=nominal_stable)
+
+
+@dataclass(frozen=True)
+class PaperCondition:
+    """Eq. (34) evaluated for one perturbation.
+
+    Attributes
+    ----------
+    holds : bool
+        Both blocks have positive-definite symmetric parts.
+    stiffness_block, mass_block : numpy.ndarray
+        ``d(g-hat + M-hat M^-1 g~)/dq`` and ``M-hat + M-hat M^-1 M~`` at the equilibrium (SI).
+    min_eig_stiffness, min_eig_mass : float
+        Smallest eigenvalue of the symmetric part of each block, in the nondimensional
+        units of the design model (sign decides).
+    asymmetry : float
+        Largest relative antisymmetric part of the two blocks (0 iff the perturbed loop is Lagrangian).
+    """
+
+    holds: bool
+    stiffness_block: np.ndarray
+    mass_block: np.ndarray
+    min_eig_stiffness: float
+    min_eig_mass: float
+    asymmetry: float
+
+
+def paper_condition(
+    model: HubBeamModel, controller: ControlledLagrangian, name: str, delta: float
+) -> PaperCondition:
+    """The paper's robust-stability condition, eq. (34), for one perturbation (one-mode plant).
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        Nominal design model (N = 1).
+    controller : ControlledLagrangian
+        Controller designed on ``model``.
+    name : str
+        Perturbed parameter.
+    delta : float
+        Relative change.
+
+    Returns
+    -------
+    PaperCondition
+        The blocks of eq. (34) and the verdict.
+    """
+    from microbeam.control.stability import shaped_hessian
+    from microbeam.scaling import Scales
+
+    plant = perturbed_plant(model, name, delta, 1).model
+    m0 = model.mass_matrix
+    mt = plant.mass_matrix - m0
+    kt = np.zeros((2, 2))
+    kt[0, 0] = plant.K1 - model.K1  # g~ linearised at the equilibrium
+    mh = controller.m_hat
+    proj = mh @ np.linalg.inv(m0)
+    hu = shaped_hessian(model, controller.gains)[:2, :2]
+    kb = hu + proj @ kt
+    mb = mh + proj @ mt
+    s = Scales.from_model(model)
+    t = np.diag(s.coordinates) / math.sqrt(s.energy)
+    tv = t / s.time
+    def sym_min(a, w):
+        b = w @ a @ w
+        return float(np.linalg.eigvalsh(0.5 * (b + b.T)).min()), b
+
+    ek, kbn = sym_min(kb, t)
+    em, mbn = sym_min(mb, tv)
+    asym = max(np.abs(x - x.T).max() / np.abs(x).max() for x in (kbn, mbn))
+    return PaperCondition(holds=bool(ek > 0 and em > 0), stiffness_block=kb, mass_block=mb,
+                          min_eig_stiffness=ek, min_eig_mass=em, asymmetry=float(asym))
+
+
+def critical_lower_length(gains: Gains, model: HubBeamModel | None = None, *, xtol: float = 1e-7) -> float:
+    """Critical relative beam-length error below 0 for the CL controller with ``gains`` (Figure 4).
+
+    Parameters
+    ----------
+    gains : Gains
+        Normalised gains.
+    model : HubBeamModel, optional
+        Design model; default Table 1 with one mode.
+    xtol : float
+        Tolerance.
+
+    Returns
+    -------
+    float
+        The critical delta (nan if the loop stays stable down to delta = -0.5).
+    """
+    model = model or HubBeamModel.from_device()
+    ctrl = design_controlled_lagrangian(model, gains)
+    res = critical_perturbations(model, ctrl, "length", delta_range=(-0.5, 0.01), n_grid=52, xtol=xtol)
+    return res.lower.delta if res.lower else float("nan")
+
+
+def calibrate_default_gains(
+    target: float = -0.075,
+    *,
+    abar1: float = 1.0,
+    abar3: float = 1.0,
+    epsbar: float = 1.0,
+    omegabar: float = 0.2,
+    bracket: tuple[float, float] = (1.8, 2.0),
+    xtol: float = 1e-6,
+) -> Gains:
+    """Find abar2 so that the critical beam-length error of the CL loop equals ``target``.
+
+    This is how :data:`microbeam.control.gains.DEFAULT_GAINS` was chosen: the
+    paper does not give its gains but reports (Figure 4) that the fixed-gain
+    loop is stable for l~ = -0.07 and unstable below -0.08. With abar1 = abar3 = 1
+    the critical length error moves monotonically with abar2 (-0.30 at 1.5,
+    -0.083 at 1.9), so Brent's method on abar2 puts it at ``target``, the middle
+    of the paper's interval. The critical value does not depend on epsbar and
+    omegabar (see :func:`critical_perturbations`), so those are chosen for the
+    transient of Figure 3.
+
+    Parameters
+    ----------
+    target : float
+        Wanted critical relative length change (default -0.075).
+    abar1, abar3, epsbar, omegabar : float
+        The gains held fixed.
+    bracket : tuple of float
+        Interval of abar2 that brackets the target.
+    xtol : float
+        Tolerance on abar2.
+
+    Returns
+    -------
+    Gains
+        The calibrated gains.
+    """
+    model = HubBeamModel.from_device()
+
+    def f(a2: float) -> float:
+        return critical_lower_length(Gains((abar1, a2, abar3), epsbar, omegabar), model) - target
+
+    a2 = brentq(f, *bracket, xtol=xtol)
+    return Gains((abar1, float(a2), abar3), epsbar, omegabar)
