@@ -116,10 +116,8 @@ def test_coarse_grid_equals_scalar_dense_output(lanes) -> None:
     systems, y0, t_end, tip = lanes
     sub = slice(0, 40)
     batch = BatchedPolySystem.from_systems(systems[sub], tip[sub])
-    t_coarse = np.linspace(0.0, 40.0, 81)
-    out = integrate_batch(
-        batch, y0[sub], t_end[sub], rtol=RTOL, atol=ATOL, t_coarse=t_coarse, chunk=16
-    )
+    t_coarse = np.linspace(0.0, t_end[sub].max(), 81)
+    out = integrate_batch(batch, y0[sub], t_end[sub], rtol=RTOL, atol=ATOL, t_coarse=t_coarse, chunk=16)
     assert out.y_coarse is not None and out.y_coarse.shape == (40, 81, 4)
     np.testing.assert_array_equal(out.t_coarse, t_coarse)
     for k in range(40):
@@ -167,11 +165,11 @@ def test_lane_failures_max_steps_and_nonfinite() -> None:
     rng = np.random.default_rng(8)
     systems = [random_lane(rng, 2) for _ in range(3)]
     C = np.zeros((2, 2, 2, 2))
-    C[0, 0, 0, 0] = -1.0  # q'' = +q**3: overflows in the first step from q = 1e5
+    C[0, 0, 0, 0] = -1.0  # q'' = +q**3 overflows at q = 1e103
     p = systems[2].params()
     systems[2] = PolySystem(p[0], p[1], C, *p[3:])
     batch = BatchedPolySystem.from_systems(systems, np.array([1.0, 0.0]))
-    y0 = np.array([[0.1, 0.0, 0.0, 0.0], [0.1, 0.0, 0.0, 0.0], [1e5, 0.0, 0.0, 0.0]])
+    y0 = np.array([[0.1, 0.0, 0.0, 0.0], [0.1, 0.0, 0.0, 0.0], [1e103, 0.0, 0.0, 0.0]])
     out = integrate_batch(batch, y0, [5.0, 500.0, 5.0], max_steps=300, bound=np.inf)
     assert list(out.status) == [Status.SUCCESS, Status.MAX_STEPS, Status.NONFINITE]
     assert out.n_accepted[1] + out.n_rejected[1] == 300
@@ -182,7 +180,7 @@ def test_lane_failures_max_steps_and_nonfinite() -> None:
 
 
 def test_shared_fields_broadcast_without_copies(lanes) -> None:
-    systems, y0, t_end, _ = lanes
+    systems, y0, _, _ = lanes
     base = systems[0]
     B = 20
     kq = np.stack([s.kq for s in systems[:B]])
@@ -205,9 +203,7 @@ def test_shared_fields_broadcast_without_copies(lanes) -> None:
     assert lane3.kc == base.kc
     # one shared initial state
     c = integrate_batch(shared, y0[0], 10.0, rtol=1e-8, atol=1e-10)
-    np.testing.assert_array_equal(c.y_final[0], a.y_final[0]) if np.array_equal(
-        y0[0], y0[0]
-    ) else None
+    np.testing.assert_array_equal(c.y_final[0], a.y_final[0]) if np.array_equal(y0[0], y0[0]) else None
     assert c.y_final.shape == (B, 4)
 
 
@@ -246,9 +242,7 @@ def test_batched_system_validation() -> None:
     s = random_lane(rng, 2)
     p = s.params()
     with pytest.raises(ParameterError, match=r"different batch lengths"):
-        BatchedPolySystem(
-            np.stack([p[0]] * 3), p[1], p[2], p[3], np.stack([p[4]] * 2), *p[5:], np.ones(2)
-        )
+        BatchedPolySystem(np.stack([p[0]] * 3), p[1], p[2], p[3], np.stack([p[4]] * 2), *p[5:], np.ones(2))
     with pytest.raises(ParameterError, match=r"tip has shape \(3,\) but \(B, \*\(2,\)\)"):
         BatchedPolySystem(*p, np.ones(3))
     with pytest.raises(ParameterError, match=r"kc contains a non-finite entry in lane 1"):

@@ -129,7 +129,8 @@ def test_compiled_rhs_and_torque_match_numpy() -> None:
 
 def test_polysystem_is_validated_and_frozen() -> None:
     good = nonlinear_system()
-    kwargs = dict(zip(("Minv", "K", "C", "b", "kq", "kv", "qref", "cm"), good.params()[:8]))
+    names = ("Minv", "K", "C", "b", "kq", "kv", "qref", "cm")
+    kwargs = dict(zip(names, good.params()[:8], strict=True))
     kwargs.update(kc=good.kc, tau0=good.tau0)
     with pytest.raises(ParameterError, match=r"K has shape \(3, 3\) but shape \(2, 2\)"):
         PolySystem(**{**kwargs, "K": np.eye(3)})
@@ -159,9 +160,7 @@ def test_nonlinear_matches_scipy_dop853() -> None:
     res = integrate_dopri5(sys, y0, 50.0, t_save, rtol=1e-10, atol=1e-12)
     assert res.status == Status.SUCCESS and res.success
     assert res.n_valid == t_save.size and res.t_final == 50.0
-    ref = solve_ivp(
-        sys.rhs_np, (0.0, 50.0), y0, method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_save
-    )
+    ref = solve_ivp(sys.rhs_np, (0.0, 50.0), y0, method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_save)
     assert ref.success
     assert scaled_error(res.y_save, ref.y.T) < 1e-8
     np.testing.assert_array_equal(res.y_save[0], y0)
@@ -183,9 +182,7 @@ def test_automatic_initial_step_is_hairers() -> None:
     assert auto.n_accepted == given.n_accepted and auto.n_rejected == given.n_rejected
     np.testing.assert_allclose(auto.y_final, given.y_final, rtol=1e-12, atol=1e-14)
     other = integrate_dopri5(sys, y0, 20.0, rtol=rtol, atol=atol, h0=3 * h_scipy)
-    assert other.n_accepted != auto.n_accepted or not np.array_equal(
-        other.y_final, auto.y_final
-    )
+    assert other.n_accepted != auto.n_accepted or not np.array_equal(other.y_final, auto.y_final)
 
 
 def test_linear_matches_matrix_exponential() -> None:
@@ -267,9 +264,7 @@ def test_max_steps_status_and_message() -> None:
     res = integrate_dopri5(nonlinear_system(), [0.3, 0, 0, 0], 50.0, max_steps=10)
     assert res.status == Status.MAX_STEPS
     assert res.n_accepted + res.n_rejected == 10 and res.t_final < 50.0
-    assert res.message.startswith(
-        "The maximum number of steps (10) was reached before t_end"
-    )
+    assert res.message.startswith("The maximum number of steps (10) was reached before t_end")
     assert "increase max_steps or loosen rtol" in res.message
     assert res.n_valid == 0 and np.isnan(res.y_save).all()
 
@@ -284,9 +279,7 @@ def blowup_system() -> PolySystem:
 
 def test_finite_time_blowup_underflows_the_step() -> None:
     # v = q**2 / sqrt(2): q(s) = sqrt(2) / (sqrt(2) - s), singular at s = sqrt(2)
-    res = integrate_dopri5(
-        blowup_system(), [1.0, 1 / np.sqrt(2)], 3.0, [0.0, 1.0, 2.0], bound=np.inf
-    )
+    res = integrate_dopri5(blowup_system(), [1.0, 1 / np.sqrt(2)], 3.0, [0.0, 1.0, 2.0], bound=np.inf)
     assert res.status == Status.STEP_UNDERFLOW
     assert res.t_final == pytest.approx(np.sqrt(2), abs=1e-6)
     assert res.n_valid == 2 and np.all(np.isfinite(res.y_final))

@@ -133,9 +133,7 @@ class BatchedPolySystem:
             try:
                 arr = np.asarray(getattr(self, name), dtype=np.float64)
             except (TypeError, ValueError) as exc:
-                raise ParameterError(
-                    f"{name} cannot be converted to a float64 array; pass numbers."
-                ) from exc
+                raise ParameterError(f"{name} cannot be converted to a float64 array; pass numbers.") from exc
             lane = shapes[name]
             if arr.shape == lane:
                 arr = arr[np.newaxis]
@@ -188,9 +186,7 @@ class BatchedPolySystem:
 
     def lane(self, i: int) -> PolySystem:
         """The :class:`PolySystem` of lane ``i`` (``tip`` is dropped)."""
-        return PolySystem(
-            *(getattr(self, f)[i] for f in _FIELDS[:8]), float(self.kc[i]), float(self.tau0[i])
-        )
+        return PolySystem(*(getattr(self, f)[i] for f in _FIELDS[:8]), float(self.kc[i]), float(self.tau0[i]))
 
     @classmethod
     def from_systems(
@@ -574,9 +570,7 @@ def _run_chunk(
                         Ytmp[i, l] += a * KS[j, i, l]
                 for l in range(L):
                     Ytmp[i, l] = Y[i, l] + HS[l] * Ytmp[i, l]
-            _rhs_lanes(
-                Ytmp, KS[s], Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST
-            )
+            _rhs_lanes(Ytmp, KS[s], Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST)
         for i in range(m):
             for l in range(L):
                 Ynew[i, l] = 0.0
@@ -787,10 +781,8 @@ def _per_lane(name: str, value: ArrayLike, batch: int, rule: str) -> np.ndarray:
     bad = ~((arr > 0.0) & np.isfinite(arr))
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise ParameterError(
-            f"{name}[{k}] = {arr[k]!r} {rule}; pass finite positive values."
-        )
-    return np.ascontiguousarray(arr)
+        raise ParameterError(f"{name}[{k}] = {float(arr[k])!r} {rule}; pass finite positive values.")
+    return np.array(arr, dtype=np.float64, order="C", copy=True)
 
 
 def integrate_batch(
@@ -863,12 +855,10 @@ def integrate_batch(
             f"states); pass one initial state [q, v] per lane, or one shared state of "
             f"length {m}."
         )
-    y0_arr = np.ascontiguousarray(y0_arr)
+    y0_arr = np.array(y0_arr, dtype=np.float64, order="C", copy=True)
     if not np.all(np.isfinite(y0_arr)):
         k = int(np.argwhere(~np.isfinite(y0_arr))[0][0])
-        raise ParameterError(
-            f"y0 contains a non-finite entry in lane {k}; pass finite initial states."
-        )
+        raise ParameterError(f"y0 contains a non-finite entry in lane {k}; pass finite initial states.")
     t_end_arr = _per_lane("t_end", t_end, batch, "must be finite and > 0")
     band_arr = _per_lane("band", band, batch, "must be finite and > 0")
     rtol_f, atol_f = _check_tolerances(rtol, atol)

@@ -450,17 +450,14 @@ def _check_tolerances(rtol: float, atol: float) -> tuple[float, float]:
         )
     if not (atol_f > 0.0 and np.isfinite(atol_f)):
         raise ParameterError(
-            f"atol = {atol!r} must be finite and > 0; pass a positive absolute tolerance "
-            "such as 1e-12."
+            f"atol = {atol!r} must be finite and > 0; pass a positive absolute tolerance such as 1e-12."
         )
     return rtol_f, atol_f
 
 
 def _check_limits(max_steps: int, bound: float) -> tuple[int, float]:
     if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer):
-        raise ParameterError(
-            f"max_steps = {max_steps!r} must be an integer >= 1; pass e.g. 1_000_000."
-        )
+        raise ParameterError(f"max_steps = {max_steps!r} must be an integer >= 1; pass e.g. 1_000_000.")
     if max_steps < 1:
         raise ParameterError(f"max_steps = {max_steps} must be >= 1; pass e.g. 1_000_000.")
     bound_f = float(bound)
@@ -477,8 +474,7 @@ def _check_times(name: str, times: ArrayLike, t_max: float, t_max_name: str) -> 
     arr = np.array(times, dtype=np.float64, ndmin=1)
     if arr.ndim != 1:
         raise ParameterError(
-            f"{name} has shape {arr.shape} but a 1-D array of times is required; "
-            "pass a flat sequence."
+            f"{name} has shape {arr.shape} but a 1-D array of times is required; pass a flat sequence."
         )
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} contains non-finite times; pass finite times.")
@@ -500,13 +496,10 @@ def _check_t_end(t_end: float) -> float:
     try:
         t = float(t_end)
     except (TypeError, ValueError) as exc:
-        raise ParameterError(
-            f"t_end = {t_end!r} is not a number; pass a finite end time > 0."
-        ) from exc
+        raise ParameterError(f"t_end = {t_end!r} is not a number; pass a finite end time > 0.") from exc
     if not (t > 0.0 and np.isfinite(t)):
         raise ParameterError(
-            f"t_end = {t_end!r} must be finite and > 0 (nondimensional end time); pass a "
-            "positive end time."
+            f"t_end = {t_end!r} must be finite and > 0 (nondimensional end time); pass a positive end time."
         )
     return t
 
@@ -580,16 +573,12 @@ def integrate_dopri5(
             f"y0 = {y0_arr.tolist()} contains non-finite entries; pass a finite initial state."
         )
     t_end_f = _check_t_end(t_end)
-    t_save_arr = _check_times(
-        "t_save", [t_end_f] if t_save is None else t_save, t_end_f, "t_end"
-    )
+    t_save_arr = _check_times("t_save", [t_end_f] if t_save is None else t_save, t_end_f, "t_end")
     rtol_f, atol_f = _check_tolerances(rtol, atol)
     max_steps_i, bound_f = _check_limits(max_steps, bound)
     h0_f = float(h0)
     if not (h0_f >= 0.0 and np.isfinite(h0_f)):
-        raise ParameterError(
-            f"h0 = {h0!r} must be finite and >= 0; pass 0 for the automatic initial step."
-        )
+        raise ParameterError(f"h0 = {h0!r} must be finite and >= 0; pass 0 for the automatic initial step.")
     fixed_f = float(fixed_step)
     if not (fixed_f >= 0.0 and np.isfinite(fixed_f)):
         raise ParameterError(

@@ -124,9 +124,7 @@ def _frozen_array(name: str, value: ArrayLike, shape: tuple[int, ...], hint: str
             f"{name} = {value!r} cannot be converted to a float64 array; pass {hint}."
         ) from exc
     if arr.shape != shape:
-        raise ParameterError(
-            f"{name} has shape {arr.shape} but shape {shape} is required; pass {hint}."
-        )
+        raise ParameterError(f"{name} has shape {arr.shape} but shape {shape} is required; pass {hint}.")
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ParameterError(
