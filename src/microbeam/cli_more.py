@@ -25,7 +25,7 @@ from microbeam.cli import (
 )
 
 
-class ControllerKind(str, enum.Enum):
+class ControllerKind(enum.StrEnum):
     """Controllers selectable on the command line."""
 
     cl = "cl"
@@ -47,11 +47,11 @@ def simulate_cmd(
     modes: ModesOpt = None,
     q_f0: Annotated[float, typer.Option("--q-f0", help="Initial first-mode deflection [m] "
                                         "(the paper's '1e-7 um' read as 1e-7 m).")] = 1e-7,
-    method: Annotated[str, typer.Option("--method", help="dopri5 (compiled) or scipy-DOP853, ...")] = "dopri5",
+    method: Annotated[str, typer.Option("--method", help="dopri5 (compiled), scipy-DOP853, ...")] = "dopri5",
     rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance (nondimensional).")] = 1e-8,
     atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance (nondimensional).")] = 1e-10,
-    out: Annotated[Path | None, typer.Option("--out", help="Write the dataset to this NetCDF file.")] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help="Write the four-panel figure (PNG/PDF).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Write the dataset to NetCDF.")] = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the 4-panel figure (PNG/PDF).")] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Simulate one nonlinear closed-loop run (plant with --modes modes, controller on 1 mode)."""

@@ -12,9 +12,9 @@ from collections.abc import Sequence
 import matplotlib
 
 matplotlib.use("Agg", force=False)
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
 
 __all__ = ["plot_figure4", "plot_response", "save_figure"]
 
@@ -71,7 +71,8 @@ def plot_response(ds: xr.Dataset, axes: Sequence | None = None, *, title: str | 
     a.plot(t, qf / fq, lw=0.8, label=label)
     a.set(xlabel="time t [ms]", ylabel=f"beam deflection $q_f$ [{uq}]", title="(a) beam displacement")
     b.plot(t, th / fth, lw=0.8, label=label)
-    b.set(xlabel="time t [ms]", ylabel=rf"hub angle $q_\theta$ [{uth}]", title="(b) hub angle (rigid variable)")
+    b.set(xlabel="time t [ms]", ylabel=rf"hub angle $q_\theta$ [{uth}]",
+          title="(b) hub angle (rigid variable)")
     if log_energy:
         c.semilogy(t, np.abs(e), lw=0.8, label=label)
         c.set(ylabel=r"closed-loop energy $\hat E$ [J]")
@@ -123,7 +124,8 @@ def plot_figure4(datasets: Sequence[xr.Dataset], labels: Sequence[str], *, title
         fth, uth = _scale(th, "rad")
         ax1, ax2 = grid[i]
         ax1.plot(t, qf / fq, lw=0.6)
-        ax1.set(xlabel="time t [ms]", ylabel=f"$q_f$ [{uq}]", title=f"({letters[2 * i]}) beam displacement, {lab}")
+        ax1.set(xlabel="time t [ms]", ylabel=f"$q_f$ [{uq}]",
+                title=f"({letters[2 * i]}) beam displacement, {lab}")
         ax2.plot(t, th / fth, lw=0.6, color="C1")
         short = lab.split(" (")[0]
         ax2.set(xlabel="time t [ms]", ylabel=rf"$q_\theta$ [{uth}]",

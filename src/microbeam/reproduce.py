@@ -16,6 +16,7 @@ tests it, its value in this run and whether it holds.
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from dataclasses import dataclass
@@ -79,7 +80,7 @@ def envelope_rate(ds: xr.Dataset, *, max_amplitude: float | None = None) -> floa
     period = 2 * np.median(np.diff(t[zero])) if zero.size > 4 else (t[-1] - t[0]) / 20
     edges = np.arange(t[0], t[-1], 2 * period)
     idx = np.searchsorted(t, edges)
-    peaks = np.array([np.abs(q[a:b]).max() for a, b in zip(idx[:-1], idx[1:], strict=True) if b > a])
+    peaks = np.array([np.abs(q[a:b]).max() for a, b in itertools.pairwise(idx) if b > a])
     centres = 0.5 * (edges[:-1] + edges[1:])[: peaks.size]
     keep = np.arange(peaks.size) >= peaks.size // 2
     if max_amplitude is not None:
@@ -184,8 +185,9 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
                    "slowest eigenvalue of the linearised loop [1/s]",
                    {"real": float(slow.real), "imag": float(slow.imag)}, focus),
         ]
-        files += save_figure(plot_response(ds3, title=f"Figure 3: CL control with damping injection ({gains})",
-                                           log_energy=True), out / "figure3")
+        fig3 = plot_response(ds3, title=f"Figure 3: CL control with damping injection ({gains})",
+                             log_energy=True)
+        files += save_figure(fig3, out / "figure3")
         write_netcdf_atomic(ds3, out / "figure3.nc")
         files.append(str(out / "figure3.nc"))
         bar.advance(task)
@@ -216,7 +218,7 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
         crit = critical_perturbations(model, c3, "length", delta_range=(-0.3, 0.3), n_grid=121)
         lower = crit.lower.delta if crit.lower else None
         claims.append(_claim(
-            "4", "stable for l~ beyond -0.07 and unstable below -0.08: the critical l~ lies in (-0.08, -0.07)",
+            "4", "stable for l~ beyond -0.07, unstable below -0.08: the critical l~ lies in (-0.08, -0.07)",
             "critical relative length error (eigenvalues, Brent to 1e-6)",
             {"critical": lower, "crossing": crit.lower.crossing if crit.lower else None,
              "frequency_rad_s": crit.lower.frequency_rad_s if crit.lower else None},

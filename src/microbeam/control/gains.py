@@ -145,6 +145,7 @@ class Gains:
 #: abar2 with abar1 = abar3 = 1) so that the critical beam-length error of the fixed-gain
 #: closed loop is -0.075, in the middle of the paper's (-0.08, -0.07); the value is rounded to
 #: 5 digits (critical error -0.075001). epsbar and omegabar do not move the critical error;
-#: omegabar = 0.2 maximises the slowest nominal decay rate among the values tried (docs/gains.md).
+#: omegabar = 0.2 gives a slowest nominal decay rate of 2364 1/s, within 13 % of the best one
+#: (2694 1/s at omegabar ~ 0.33; docs/gains.md has the table).
 #: Figure 2 uses the same gains with omegabar = 0.
 DEFAULT_GAINS = Gains(abar=(1.0, 1.9136, 1.0), epsbar=1.0, omegabar=0.2)

@@ -301,10 +301,23 @@ class BatchSummary:
 
 
 @njit(cache=True, error_model="numpy")
+def _gather(src, lo, L):  # pragma: no cover - compiled
+    """Rows ``lo .. lo+L`` of ``src`` (B or 1, size), transposed to (size, L)."""
+    size = src.shape[1]
+    out = np.empty((size, L))
+    shared = src.shape[0] == 1
+    for l in range(L):
+        r = 0 if shared else lo + l
+        for i in range(size):
+            out[i, l] = src[r, i]
+    return out
+
+
+@njit(cache=True, error_model="numpy")
 def _rhs_lanes(Y, OUT, Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST):
     """Lane-innermost right-hand side; same arithmetic per lane as ``system.rhs``.
 
-    ``Y, OUT``: (2n, L); ``Mi, Kl``: (n, n, L); ``Cl``: (n**4, L); vectors (n, L);
+    ``Y, OUT``: (2n, L); ``Mi, Kl``: (n*n, L); ``Cl``: (n**4, L); vectors (n, L);
     ``kcl, tau0l``: (L,). ``TAU`` receives the torque; ``F, YST`` are (L,) scratch.
     """  # pragma: no cover - compiled
     m, L = Y.shape
@@ -331,7 +344,7 @@ def _rhs_lanes(Y, OUT, Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F,
             F[l] = bl[j, l] * TAU[l]
         for k in range(n):
             for l in range(L):
-                F[l] -= Kl[j, k, l] * Y[k, l]
+                F[l] -= Kl[j * n + k, l] * Y[k, l]
         for s in range(n):
             for t in range(n):
                 for l in range(L):
@@ -342,7 +355,7 @@ def _rhs_lanes(Y, OUT, Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F,
                         F[l] -= Cl[base + u, l] * YST[l] * Y[u, l]
         for r in range(n):
             for l in range(L):
-                OUT[n + r, l] += Mi[r, j, l] * F[l]
+                OUT[n + r, l] += Mi[r * n + j, l] * F[l]
 
 
 @njit(cache=True, error_model="numpy")
@@ -384,56 +397,20 @@ def _run_chunk(
 ):  # pragma: no cover - compiled
     m = y0.shape[1]
     n = m // 2
-    n4 = n * n * n * n
     nc = t_coarse.shape[0]
 
     # ---- gather the lane parameters, lane innermost
-    Mi = np.empty((n, n, L))
-    Kl = np.empty((n, n, L))
-    Cl = np.empty((n4, L))
-    bl = np.empty((n, L))
-    kql = np.empty((n, L))
-    kvl = np.empty((n, L))
-    qrefl = np.empty((n, L))
-    cml = np.empty((n, L))
-    tipl = np.empty((n, L))
-    kcl = np.empty(L)
-    tau0l = np.empty(L)
-    for l in range(L):
-        g = lo + l
-        r = g if Minv2.shape[0] > 1 else 0
-        for i in range(n):
-            for j in range(n):
-                Mi[i, j, l] = Minv2[r, i * n + j]
-        r = g if K2.shape[0] > 1 else 0
-        for i in range(n):
-            for j in range(n):
-                Kl[i, j, l] = K2[r, i * n + j]
-        r = g if C2.shape[0] > 1 else 0
-        for i in range(n4):
-            Cl[i, l] = C2[r, i]
-        r = g if b2.shape[0] > 1 else 0
-        for i in range(n):
-            bl[i, l] = b2[r, i]
-        r = g if kq2.shape[0] > 1 else 0
-        for i in range(n):
-            kql[i, l] = kq2[r, i]
-        r = g if kv2.shape[0] > 1 else 0
-        for i in range(n):
-            kvl[i, l] = kv2[r, i]
-        r = g if qref2.shape[0] > 1 else 0
-        for i in range(n):
-            qrefl[i, l] = qref2[r, i]
-        r = g if cm2.shape[0] > 1 else 0
-        for i in range(n):
-            cml[i, l] = cm2[r, i]
-        r = g if tip2.shape[0] > 1 else 0
-        for i in range(n):
-            tipl[i, l] = tip2[r, i]
-        r = g if kc2.shape[0] > 1 else 0
-        kcl[l] = kc2[r, 0]
-        r = g if tau02.shape[0] > 1 else 0
-        tau0l[l] = tau02[r, 0]
+    Mi = _gather(Minv2, lo, L)
+    Kl = _gather(K2, lo, L)
+    Cl = _gather(C2, lo, L)
+    bl = _gather(b2, lo, L)
+    kql = _gather(kq2, lo, L)
+    kvl = _gather(kv2, lo, L)
+    qrefl = _gather(qref2, lo, L)
+    cml = _gather(cm2, lo, L)
+    tipl = _gather(tip2, lo, L)
+    kcl = _gather(kc2, lo, L)[0]
+    tau0l = _gather(tau02, lo, L)[0]
 
     # ---- lane state
     Y = np.empty((m, L))
