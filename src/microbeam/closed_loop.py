@@ -34,13 +34,31 @@ class Controller(Protocol):
     model: HubBeamModel
 
     def feedback_law(self, n_plant_modes: int = 1) -> FeedbackLaw:  # pragma: no cover
-        """The law on a plant with ``n_plant_modes`` modes."""
+        """The law on a plant with ``n_plant_modes`` modes.
+
+        Parameters
+        ----------
+        n_plant_modes : int
+            Modes of the plant.
+        """
 
     def tau(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:  # pragma: no cover
-        """Torque in design coordinates."""
+        """Torque [N m] in design coordinates.
+
+        Parameters
+        ----------
+        q, qdot : array_like
+            Design coordinates and velocities.
+        """
 
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:  # pragma: no cover
-        """Lyapunov-like energy in design coordinates."""
+        """Lyapunov-like energy [J] in design coordinates.
+
+        Parameters
+        ----------
+        q, qdot : array_like
+            Design coordinates and velocities.
+        """
 
     def describe(self) -> dict:  # pragma: no cover
         """JSON-friendly description."""
@@ -58,7 +76,7 @@ def as_plant(plant: Plant | HubBeamModel) -> Plant:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NondimSystem:
     """Nondimensional arrays of the closed loop (argument order of the compiled kernels).
 
@@ -144,7 +162,7 @@ def nondim_system(plant: Plant | HubBeamModel, law: FeedbackLaw) -> NondimSystem
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LinearClosedLoop:
     """Linearised closed loop about the set point.
 

@@ -75,11 +75,17 @@ def parse_quantity(text: str | float | int, unit: str, *, key: str = "value") ->
         ureg = _registry()
         import pint
 
+        if "," in text:
+            # pint drops commas ("3,5 um" would silently read as 35 um): refuse them.
+            raise UnitError(
+                f"{key} = {text!r} contains a comma; write decimals with a point and no "
+                f"thousands separators, like '1.5 {unit}'."
+            )
         try:
             q = ureg.Quantity(text)
-        except (pint.errors.PintError, ValueError, SyntaxError, TypeError, AttributeError) as exc:
+        except Exception as exc:  # pint's parser also leaks AssertionError, TokenError, ...
             raise UnitError(
-                f"{key} = {text!r} is not a quantity pint understands ({exc}); "
+                f"{key} = {text!r} is not a quantity pint understands ({exc!r}); "
                 f"write it like '1.5 {unit}'."
             ) from None
         if isinstance(q, int | float):
@@ -163,7 +169,20 @@ def load_config(path: str | Path | None) -> Scenario:
 
 
 def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scenario:
-    """Build a :class:`Scenario` from the parsed TOML tables (see :func:`load_config`)."""
+    """Build a :class:`Scenario` from the parsed TOML tables (see :func:`load_config`).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML document.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    Scenario
+        The scenario.
+    """
     unknown = sorted(set(data) - _SECTIONS)
     if unknown:
         raise ConfigError(

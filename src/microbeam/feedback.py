@@ -30,7 +30,7 @@ def _vec(name: str, value, n: int) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FeedbackLaw:
     """Polynomial state feedback in plant coordinates (SI).
 
@@ -73,7 +73,20 @@ class FeedbackLaw:
         return self.kq.size
 
     def torque(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Hub torque tau [N m] at states ``(..., n)`` (vectorised)."""
+        """Hub torque tau [N m] at states ``(..., n)`` (vectorised).
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., n)`` plant coordinates [m, rad].
+        qdot : array_like
+            ``(..., n)`` velocities.
+
+        Returns
+        -------
+        numpy.ndarray
+            The torque, shape ``(...)``.
+        """
         q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
         return (q - self.q_ref) @ self.kq + qdot @ self.kv + self.kc * (q @ self.cm) ** 3 + self.tau0
 

@@ -40,13 +40,29 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
 
 
 def write_json_atomic(obj, path: str | os.PathLike) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically."""
+    """Write ``obj`` as indented JSON to ``path`` atomically.
+
+    Parameters
+    ----------
+    obj : object
+        JSON-serialisable object.
+    path : str or PathLike
+        Destination.
+    """
     with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         json.dump(obj, fh, indent=2)
         fh.write("\n")
 
 
 def write_netcdf_atomic(ds, path: str | os.PathLike) -> None:
-    """Write an :class:`xarray.Dataset` to NetCDF atomically."""
+    """Write an :class:`xarray.Dataset` to NetCDF atomically.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset.
+    path : str or PathLike
+        Destination.
+    """
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp)

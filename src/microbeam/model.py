@@ -48,7 +48,7 @@ def _symmetrize4(t: np.ndarray) -> np.ndarray:
     return sum(np.transpose(t, p) for p in itertools.permutations(range(4))) / 24.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ModalIntegrals:
     """Nondimensional modal integrals over xi in [0, 1] (computed once per N).
 
@@ -123,7 +123,7 @@ def modal_integrals(n_modes: int) -> ModalIntegrals:
     return _INTEGRALS[n_modes]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HubBeamModel:
     """Rayleigh–Ritz model of eq. (4) with N clamped-free modes plus the hub angle.
 
@@ -302,7 +302,18 @@ class HubBeamModel:
         return 0.5 * np.einsum("...i,ij,...j->...", qdot, self.mass_matrix, qdot)
 
     def tip_deflection(self, q: np.ndarray) -> np.ndarray:
-        """Tip deflection w(L) relative to the hub frame [m]."""
+        """Tip deflection w(L) = sum_r phi_r(L) q_r relative to the hub frame [m] (eq. 3).
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., N+1)`` generalised coordinates.
+
+        Returns
+        -------
+        numpy.ndarray
+            The tip deflection.
+        """
         return self._split(q) @ self.tip
 
     # Frequencies -----------------------------------------------------------------------------
@@ -339,7 +350,18 @@ class HubBeamModel:
         return float(self.frequencies_locked[0])
 
     def with_device(self, device: Device) -> HubBeamModel:
-        """Re-derive the model (same N and theory) for another device, e.g. a perturbed plant."""
+        """Re-derive the model (same N and theory) for another device, e.g. a perturbed plant.
+
+        Parameters
+        ----------
+        device : Device
+            The new device.
+
+        Returns
+        -------
+        HubBeamModel
+            The re-derived model.
+        """
         return HubBeamModel.from_device(device, self.n_modes, self.theory)
 
     def summary(self) -> dict:
@@ -385,10 +407,13 @@ def free_hub_betas(hub_inertia_ratio: float, n_roots: int) -> np.ndarray:
     """
     if not math.isfinite(hub_inertia_ratio) or hub_inertia_ratio < 0:
         raise ParameterError(f"hub_inertia_ratio = {hub_inertia_ratio!r} must be finite and >= 0.")
+    if isinstance(n_roots, bool) or not isinstance(n_roots, int | np.integer) or n_roots < 1:
+        raise ParameterError(f"n_roots = {n_roots!r} must be a positive integer.")
     J = hub_inertia_ratio
 
     def f(x: float) -> float:
-        return J * x**3 * (1.0 / math.cosh(x) + math.cos(x)) + math.sin(x) - math.cos(x) * math.tanh(x)
+        sech = 2.0 * math.exp(-x) / (1.0 + math.exp(-2.0 * x))  # 1/cosh x without overflow
+        return J * x**3 * (sech + math.cos(x)) + math.sin(x) - math.cos(x) * math.tanh(x)
 
     roots: list[float] = []
     grid = np.linspace(1e-3, (n_roots + 2) * math.pi, 400 * (n_roots + 2))

@@ -57,7 +57,18 @@ class Plant:
 
     @classmethod
     def from_model(cls, model: HubBeamModel) -> Plant:
-        """Plant identical to a (design) model."""
+        """Plant identical to a (design) model.
+
+        Parameters
+        ----------
+        model : HubBeamModel
+            The model.
+
+        Returns
+        -------
+        Plant
+            The nominal plant of that model.
+        """
         return cls(model=model, nominal=model.device)
 
     def perturbed(self, name: str, delta: float) -> Plant:

@@ -258,7 +258,18 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
 
 
 def main_summary_lines(summary: dict) -> list[str]:
-    """Human-readable lines of a summary (for the CLI)."""
+    """Human-readable lines of a summary (for the CLI).
+
+    Parameters
+    ----------
+    summary : dict
+        The result of :func:`reproduce`.
+
+    Returns
+    -------
+    list of str
+        One line per claim.
+    """
     lines = []
     for c in summary["claims"]:
         mark = "holds" if c["holds"] else "DOES NOT HOLD"

@@ -119,7 +119,7 @@ class CriticalPerturbation:
     frequency_rad_s: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RobustnessResult:
     """Result of :func:`critical_perturbations`.
 
@@ -282,7 +282,7 @@ def critical_perturbations(
                             paper_condition=pc, nominal_stable=nominal_stable)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PaperCondition:
     """Eq. (34) evaluated for one perturbation.
 

@@ -50,7 +50,18 @@ class Scales:
 
     @classmethod
     def from_model(cls, model: HubBeamModel) -> Scales:
-        """Scales of a model (plant), see the module docstring."""
+        """Scales of a model (plant), see the module docstring.
+
+        Parameters
+        ----------
+        model : HubBeamModel
+            The plant model.
+
+        Returns
+        -------
+        Scales
+            Its reference scales.
+        """
         d = model.device
         w1 = abs(model.omega1)
         return cls(
@@ -78,13 +89,46 @@ class Scales:
         return np.concatenate([s, s / self.time])
 
     def to_nondim(self, x: np.ndarray) -> np.ndarray:
-        """SI state(s) ``(..., 2n)`` to nondimensional."""
+        """SI state(s) to nondimensional.
+
+        Parameters
+        ----------
+        x : array_like
+            ``(..., 2n)`` SI states.
+
+        Returns
+        -------
+        numpy.ndarray
+            Nondimensional states.
+        """
         return np.asarray(x, dtype=float) / self.state
 
     def to_si(self, y: np.ndarray) -> np.ndarray:
-        """Nondimensional state(s) ``(..., 2n)`` to SI."""
+        """Nondimensional state(s) to SI.
+
+        Parameters
+        ----------
+        y : array_like
+            ``(..., 2n)`` nondimensional states.
+
+        Returns
+        -------
+        numpy.ndarray
+            SI states.
+        """
         return np.asarray(y, dtype=float) * self.state
 
     def hessian_scaling(self, model: HubBeamModel) -> np.ndarray:
-        """Diagonal T such that ``T H T`` is the nondimensional Hessian of an SI energy H."""
+        """Diagonal T such that ``T H T`` is the nondimensional Hessian of an SI energy H.
+
+        Parameters
+        ----------
+        model : HubBeamModel
+            The model whose state units apply.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(2n, 2n)`` diagonal matrix.
+        """
         return np.diag(self.state / np.sqrt(self.energy))

@@ -95,13 +95,39 @@ class PD(_LinearBaseline):
         return kq, kv
 
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Lyapunov function ``T + U + kp (q_theta - theta_d)^2 / 2`` [J]."""
+        """Lyapunov function ``T + U + kp (q_theta - theta_d)^2 / 2`` [J] (eqs. 1-2).
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., N+1)`` design coordinates [m, rad].
+        qdot : array_like
+            ``(..., N+1)`` velocities.
+
+        Returns
+        -------
+        numpy.ndarray
+            The energy.
+        """
         q = np.asarray(q, dtype=float)
         e = q[..., -1] - self.target_angle
         return self.model.kinetic_energy(qdot) + self.model.potential_energy(q) + 0.5 * self.kp * e**2
 
     def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient of :meth:`energy`: ``(g(q) + kp e_theta, M qdot)``."""
+        """Gradient of :meth:`energy`: ``(g(q) + kp e_theta, M qdot)``.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., N+1)`` design coordinates [m, rad].
+        qdot : array_like
+            ``(..., N+1)`` velocities.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(dV/dq, dV/dqdot)``.
+        """
         q = np.asarray(q, dtype=float)
         gq = self.model.elastic_force(q)
         gq[..., -1] += self.kp * (q[..., -1] - self.target_angle)
@@ -150,7 +176,7 @@ def design_pd(
               target_angle=_finite("target_angle", target_angle))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LQR(_LinearBaseline):
     """Linear-quadratic regulator on the linearised design model (see the module docstring).
 
@@ -185,7 +211,20 @@ class LQR(_LinearBaseline):
         return k_si[:n], k_si[n:]
 
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Cost-to-go ``x~^T P x~ E0`` [J] (a Lyapunov function of the linear closed loop)."""
+        """Cost-to-go ``x~^T P x~ E0`` [J] (a Lyapunov function of the linear closed loop).
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., N+1)`` design coordinates [m, rad].
+        qdot : array_like
+            ``(..., N+1)`` velocities.
+
+        Returns
+        -------
+        numpy.ndarray
+            The cost-to-go.
+        """
         sc = Scales.from_model(self.model)
         q = np.array(q, dtype=float)
         q[..., -1] -= self.target_angle
@@ -193,7 +232,20 @@ class LQR(_LinearBaseline):
         return sc.energy * np.einsum("...i,ij,...j->...", y, self.riccati, y)
 
     def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient of :meth:`energy` with respect to ``(q, qdot)`` (SI)."""
+        """Gradient of :meth:`energy` with respect to ``(q, qdot)`` (SI).
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., N+1)`` design coordinates [m, rad].
+        qdot : array_like
+            ``(..., N+1)`` velocities.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(dV/dq, dV/dqdot)``.
+        """
         sc = Scales.from_model(self.model)
         q = np.array(q, dtype=float)
         q[..., -1] -= self.target_angle

@@ -116,7 +116,20 @@ class Gains:
 
     @classmethod
     def from_si(cls, model: HubBeamModel, si: GainsSI) -> Gains:
-        """Normalise SI gains on a design model (inverse of :meth:`to_si`)."""
+        """Normalise SI gains on a design model (inverse of :meth:`to_si`).
+
+        Parameters
+        ----------
+        model : HubBeamModel
+            The design model (N = 1).
+        si : GainsSI
+            Gains in SI.
+
+        Returns
+        -------
+        Gains
+            The normalised gains.
+        """
         minv = np.linalg.inv(model.mass_matrix)
         m22, w1 = model.mass_matrix[-1, -1], model.omega1
         return cls(

@@ -114,22 +114,68 @@ class ControlledLagrangian:
 
     # Energies (eqs. 17-19) ----------------------------------------------------------------
     def shaped_potential(self, q: np.ndarray) -> np.ndarray:
-        """Shaped potential U-hat of eq. (19) [J] (error coordinates of eq. 5)."""
+        """Shaped potential U-hat of eq. (19) [J] (error coordinates of eq. 5).
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., 2)`` design coordinates (q_f [m], q_theta [rad]).
+
+        Returns
+        -------
+        numpy.ndarray
+            U-hat, shape ``(...)``.
+        """
         qf, s = self._err(q)
         k1, k2 = self.model.K1, self.model.K2
         return (0.5 * k1 * qf**2 - 0.25 * k2 * qf**4) / self.D + 0.5 * self.gains_si.eps * s**2
 
     def shaped_kinetic(self, qdot: np.ndarray) -> np.ndarray:
-        """Shaped kinetic energy T-hat of eq. (18), ``1/2 qdot^T M-hat qdot`` [J]."""
+        """Shaped kinetic energy T-hat of eq. (18), ``1/2 qdot^T M-hat qdot`` [J].
+
+        Parameters
+        ----------
+        qdot : array_like
+            ``(..., 2)`` velocities [m/s, rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            T-hat, shape ``(...)``.
+        """
         qdot = np.asarray(qdot, dtype=float)
         return 0.5 * np.einsum("...i,ij,...j->...", qdot, self.m_hat, qdot)
 
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Shaped energy E-hat = T-hat + U-hat of eq. (17) [J]: the Lyapunov function."""
+        """Shaped energy E-hat = T-hat + U-hat of eq. (17) [J]: the Lyapunov function.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., 2)`` design coordinates (q_f [m], q_theta [rad]).
+        qdot : array_like
+            ``(..., 2)`` velocities [m/s, rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            E-hat, shape ``(...)``.
+        """
         return self.shaped_kinetic(qdot) + self.shaped_potential(q)
 
     def potential_gradient(self, q: np.ndarray) -> np.ndarray:
-        """g-hat = dU-hat/dq of eq. (19) [N, N m], shape ``(..., 2)``."""
+        """g-hat = dU-hat/dq of eq. (19) [N, N m], shape ``(..., 2)``.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., 2)`` design coordinates (q_f [m], q_theta [rad]).
+
+        Returns
+        -------
+        numpy.ndarray
+            The gradient, shape ``(..., 2)``.
+        """
         qf, s = self._err(q)
         k1, k2, eps = self.model.K1, self.model.K2, self.gains_si.eps
         out = np.empty(np.shape(q))
@@ -138,11 +184,35 @@ class ControlledLagrangian:
         return out
 
     def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient of E-hat: ``(dE/dq, dE/dqdot) = (g-hat, M-hat qdot)``."""
+        """Gradient of E-hat (eq. 17): ``(dE/dq, dE/dqdot) = (g-hat, M-hat qdot)``.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., 2)`` design coordinates (q_f [m], q_theta [rad]).
+        qdot : array_like
+            ``(..., 2)`` velocities [m/s, rad/s].
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(dE/dq, dE/dqdot)``, each ``(..., 2)``.
+        """
         return self.potential_gradient(q), np.asarray(qdot, dtype=float) @ self.m_hat
 
     def energy_rate(self, qdot: np.ndarray) -> np.ndarray:
-        """Predicted dE-hat/dt on the matched closed loop, ``-omega (W-hat^T qdot)^2`` (eq. 16) [W]."""
+        """Predicted dE-hat/dt on the matched closed loop, ``-omega (W-hat^T qdot)^2`` (eq. 16) [W].
+
+        Parameters
+        ----------
+        qdot : array_like
+            ``(..., 2)`` velocities [m/s, rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            The rate, shape ``(...)``.
+        """
         return -self.gains_si.omega * (np.asarray(qdot, dtype=float) @ self.w_hat) ** 2
 
     def describe(self) -> dict:
@@ -160,13 +230,34 @@ class ControlledLagrangian:
 
         Its first entry is the matching residual of eq. (9) (zero to round-off);
         the second is the energy-shaping torque.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., 2)`` design coordinates (q_f [m], q_theta [rad]).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(..., 2)`` [N, N m].
         """
         g = self.model.elastic_force(np.asarray(q, dtype=float))
         mm = self.model.mass_matrix @ self.minv_hat
         return g - self.potential_gradient(q) @ mm.T
 
     def matching_residual(self, q: np.ndarray) -> np.ndarray:
-        """``W-perp [g - M M-hat^-1 g-hat]`` of eqs. (7)/(9) [N]: vanishes by construction."""
+        """``W-perp [g - M M-hat^-1 g-hat]`` of eqs. (7)/(9) [N]: vanishes by construction.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., 2)`` design coordinates (q_f [m], q_theta [rad]).
+
+        Returns
+        -------
+        numpy.ndarray
+            The residual, shape ``(...)``.
+        """
         return self.u_es(q)[..., 0]
 
     def tau(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:

@@ -141,7 +141,7 @@ def shaped_hessian(model: HubBeamModel, gains: Gains, q_f: float = 0.0) -> np.nd
     return h
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class GainCheck:
     """Result of :func:`check_gains`.
 
