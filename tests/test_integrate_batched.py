@@ -66,9 +66,7 @@ def test_batched_lanes_equal_scalar_engine(lanes, summary: BatchSummary) -> None
         res = integrate_dopri5(sys, y0[k], t_end[k], rtol=RTOL, atol=ATOL)
         assert res.status == Status.SUCCESS
         scaled = np.abs(summary.y_final[k] - res.y_final) / (ATOL + RTOL * np.abs(res.y_final))
-        assert np.max(scaled) < 1e-9 * 1e10 * RTOL or np.allclose(
-            summary.y_final[k], res.y_final, rtol=1e-9, atol=1e-12
-        )
+        assert np.max(scaled) < 1e-2  # far below the local tolerance (in fact bitwise equal)
         np.testing.assert_allclose(summary.y_final[k], res.y_final, rtol=1e-9, atol=1e-12)
         assert summary.n_accepted[k] == res.n_accepted
         assert summary.n_rejected[k] == res.n_rejected
@@ -92,11 +90,72 @@ def test_summaries_match_scalar_dense_history(lanes, summary: BatchSummary, k: i
     assert summary.tip_final[k] == pytest.approx(abs(res.y_final[:n] @ tip[k]), rel=1e-9)
     outside = np.abs(res.y_save[:, n - 1] - sys.qref[n - 1]) > 0.02
     t_out = t[outside][-1] if outside.any() else 0.0
-    # last outside time on the accepted steps: within one step of the fine-grid value
-    h_max = 2.0 * t_end[k] / summary.n_accepted[k] * 10
-    assert t_out - h_max <= summary.settling_time[k] <= t_out + 1e-12
+    # last outside time on the accepted steps: at or before the fine-grid value, within
+    # the largest step of the run (at most t_end / 10 here)
+    assert t_out - t_end[k] / 10 <= summary.settling_time[k] <= t_out + 1e-12
     if outside.any():
         assert summary.settling_time[k] > 0.0
+
+
+def accepted_steps(
+    sys: PolySystem, y0: np.ndarray, t_end: float, rtol: float, atol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Times and states of the scalar engine's accepted steps (y0 first).
+
+    Rerunning with max_steps = 1, 2, ... stops after each step attempt; the distinct final
+    times are the accepted steps.
+    """
+    full = integrate_dopri5(sys, y0, t_end, rtol=rtol, atol=atol)
+    times, states = [0.0], [np.asarray(y0, dtype=float)]
+    for k in range(1, full.n_accepted + full.n_rejected + 1):
+        r = integrate_dopri5(sys, y0, t_end, rtol=rtol, atol=atol, max_steps=k)
+        if r.t_final != times[-1]:
+            times.append(r.t_final)
+            states.append(r.y_final)
+    assert len(times) == full.n_accepted + 1 and times[-1] == t_end
+    return np.array(times), np.array(states)
+
+
+def settling_lane(rng: np.random.Generator) -> PolySystem:
+    """A damped hub (settles to qref within s ~ 15) and an undamped cubic flexible mode."""
+    C = np.zeros((2, 2, 2, 2))
+    C[0, 0, 0, 0] = rng.uniform(0.1, 0.3)
+    return PolySystem(
+        Minv=np.diag([1.0, 1 / 1.5]),
+        K=np.diag([rng.uniform(1.0, 3.0), 0.0]),
+        C=C,
+        b=np.array([0.0, 1.0]),
+        kq=np.array([0.0, -rng.uniform(0.6, 1.5)]),
+        kv=np.array([0.0, -rng.uniform(1.2, 2.0)]),
+        qref=np.array([0.0, rng.uniform(-0.5, 0.5)]),
+        cm=np.array([1.0, 0.0]),
+        kc=rng.uniform(-0.01, 0.01),
+        tau0=0.0,
+    )
+
+
+def test_summaries_equal_values_at_the_scalar_accepted_steps() -> None:
+    rng = np.random.default_rng(21)
+    systems = [settling_lane(rng) for _ in range(4)]
+    ks = range(4)
+    y0 = rng.normal(scale=0.3, size=(4, 4))
+    y0[:, 1] += 0.5
+    t_end = rng.uniform(30.0, 40.0, 4)
+    tip = rng.normal(size=(4, 2))
+    rtol, atol, band = 1e-6, 1e-9, 0.02
+    batch = BatchedPolySystem.from_systems(systems, tip)
+    out = integrate_batch(batch, y0, t_end, rtol=rtol, atol=atol, band=band, chunk=3)
+    for i, k in enumerate(ks):
+        sys = systems[k]
+        n = sys.n
+        t, Y = accepted_steps(sys, y0[k], t_end[k], rtol, atol)
+        outside = np.abs(Y[:, n - 1] - sys.qref[n - 1]) > band
+        assert outside[0] and not outside[-1]  # the hub angle settles during the run
+        assert out.settling_time[i] == t[outside][-1]
+        assert out.tau_peak[i] == pytest.approx(np.max(np.abs(torque_np(Y, sys))), rel=1e-12)
+        assert out.q0_peak[i] == pytest.approx(np.max(np.abs(Y[:, 0])), rel=1e-12)
+        assert out.tip_peak[i] == pytest.approx(np.max(np.abs(Y[:, :n] @ tip[k])), rel=1e-12)
+        np.testing.assert_array_equal(out.y_final[i], Y[-1])
 
 
 def test_peak_tau_is_attained_at_an_accepted_step() -> None:
@@ -172,6 +231,9 @@ def test_lane_failures_max_steps_and_nonfinite() -> None:
     y0 = np.array([[0.1, 0.0, 0.0, 0.0], [0.1, 0.0, 0.0, 0.0], [1e103, 0.0, 0.0, 0.0]])
     out = integrate_batch(batch, y0, [5.0, 500.0, 5.0], max_steps=300, bound=np.inf)
     assert list(out.status) == [Status.SUCCESS, Status.MAX_STEPS, Status.NONFINITE]
+    assert out.message(0).startswith("Integration reached t_end = 5")
+    assert "maximum number of steps (300)" in out.message(1)
+    assert "non-finite" in out.message(2)
     assert out.n_accepted[1] + out.n_rejected[1] == 300
     assert np.all(np.isfinite(out.y_final))
     single = integrate_dopri5(systems[1], y0[1], 500.0, max_steps=300, bound=np.inf)

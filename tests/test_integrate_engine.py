@@ -185,6 +185,81 @@ def test_automatic_initial_step_is_hairers() -> None:
     assert other.n_accepted != auto.n_accepted or not np.array_equal(other.y_final, auto.y_final)
 
 
+def reference_dopri5(
+    sys: PolySystem, y0: np.ndarray, t_end: float, rtol: float, atol: float, h0: float
+) -> tuple[np.ndarray, int, int]:
+    """Plain-Python DOPRI5 with the engine's documented controller (independent code)."""
+    A, B, Cc, E = RK45.A, RK45.B, RK45.C, RK45.E
+    fun = sys.rhs_np
+    y = np.array(y0, dtype=float)
+    f = fun(0.0, y)
+    h = h0 or select_initial_step(fun, 0.0, y, t_end, np.inf, f, 1, 4, rtol, atol)
+    t, err_prev, rejected, n_acc, n_rej = 0.0, 1e-4, False, 0, 0
+    while True:
+        assert h >= 1e-14 * max(1.0, abs(t))
+        last = t + 1.01 * h >= t_end
+        hs = t_end - t if last else h
+        K = np.empty((7, y.size))
+        K[0] = f
+        for s in range(1, 6):
+            K[s] = fun(t + Cc[s] * hs, y + hs * (K[:s].T @ A[s, :s]))
+        y_new = y + hs * (K[:6].T @ B)
+        K[6] = fun(t + hs, y_new)
+        scale = atol + rtol * np.maximum(np.abs(y), np.abs(y_new))
+        err = np.sqrt(np.mean((hs * (K.T @ E) / scale) ** 2))
+        if err <= 1.0:
+            t, y, f = (t_end if last else t + hs), y_new, K[6]
+            n_acc += 1
+            if last:
+                return y, n_acc, n_rej
+            fac = 10.0 if err == 0 else min(10.0, max(0.2, 0.9 * err**-0.14 * err_prev**0.08))
+            h *= min(1.0, fac) if rejected else fac
+            err_prev, rejected = max(err, 1e-4), False
+        else:
+            h *= max(0.2, 0.9 * err**-0.2)
+            rejected, n_rej = True, n_rej + 1
+
+
+@pytest.mark.parametrize(
+    ("rtol", "atol", "t_end", "h0"),
+    [(1e-4, 1e-7, 20.0, 0.0), (1e-4, 1e-7, 20.0, 2.0), (1e-8, 1e-10, 10.0, 0.0)],
+)
+def test_step_sequence_matches_reference_controller(
+    rtol: float, atol: float, t_end: float, h0: float
+) -> None:
+    sys = nonlinear_system(seed=7)
+    y0 = np.array([8.0, -0.8, 0.0, 0.5])
+    y_ref, n_acc, n_rej = reference_dopri5(sys, y0, t_end, rtol, atol, h0)
+    res = integrate_dopri5(sys, y0, t_end, rtol=rtol, atol=atol, h0=h0)
+    assert (res.n_accepted, res.n_rejected) == (n_acc, n_rej)
+    np.testing.assert_allclose(res.y_final, y_ref, rtol=1e-9, atol=1e-12)
+    if rtol > 1e-6:
+        assert n_rej > 0  # the rejection branch and the no-increase rule are exercised
+
+
+def test_pi_controller_factors() -> None:
+    from microbeam.integrate.dopri5 import ALPHA, BETA, _accept_factor, _reject_factor
+
+    assert np.isclose(ALPHA, 0.7 / 5) and np.isclose(BETA, 0.4 / 5)
+    assert _accept_factor(0.5, 0.3, False) == pytest.approx(0.9 * 0.5**-0.14 * 0.3**0.08)
+    assert _accept_factor(1e-12, 1e-4, False) == 10.0  # clipped above
+    assert _accept_factor(0.0, 1e-4, False) == 10.0
+    assert _accept_factor(1e-8, 1e-4, False) > 1.0
+    assert _accept_factor(1e-8, 1e-4, True) == 1.0  # no increase right after a rejection
+    assert _accept_factor(0.99, 1e-4, True) == pytest.approx(0.9 * 0.99**-0.14 * 1e-4**0.08)
+    assert _reject_factor(2.0) == pytest.approx(0.9 * 2.0**-0.2)
+    assert _reject_factor(1e9) == 0.2  # clipped below
+
+
+def test_step_ending_near_t_end_is_stretched() -> None:
+    sys = linear_system(seed=3, n=2)
+    y0 = np.array([0.01, 0.0, 0.0, 0.0])
+    near = integrate_dopri5(sys, y0, 1.0, rtol=1e-1, atol=1e-1, h0=0.995)
+    assert near.n_accepted == 1 and near.n_rejected == 0 and near.t_final == 1.0
+    far = integrate_dopri5(sys, y0, 1.0, rtol=1e-1, atol=1e-1, h0=0.98)
+    assert far.n_accepted == 2 and far.t_final == 1.0
+
+
 def test_linear_matches_matrix_exponential() -> None:
     sys = linear_system()
     y0 = np.array([0.2, -0.1, 0.0, 0.0, 0.3, -0.5])

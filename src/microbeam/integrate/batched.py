@@ -42,6 +42,7 @@ from microbeam.integrate.dopri5 import (
     _final_h,
     _initial_h,
     _reject_factor,
+    status_message,
 )
 from microbeam.integrate.system import PolySystem
 from microbeam.integrate.tableau import A as _A
@@ -267,6 +268,10 @@ class BatchSummary:
         The coarse grid, if one was requested.
     y_coarse : ndarray, shape (B, k, 2n) or None
         States on ``t_coarse`` (dense output); NaN after a lane stopped.
+    max_steps : int
+        Step budget per lane of the run.
+    bound : float
+        Divergence bound of the run.
     """
 
     t_end: np.ndarray
@@ -284,6 +289,8 @@ class BatchSummary:
     n_fev: np.ndarray
     t_coarse: np.ndarray | None = None
     y_coarse: np.ndarray | None = None
+    max_steps: int = 1_000_000
+    bound: float = 1e6
 
     @property
     def success(self) -> np.ndarray:
@@ -293,6 +300,18 @@ class BatchSummary:
     def counts(self) -> dict[Status, int]:
         """Number of lanes per outcome code."""
         return {s: int(np.count_nonzero(self.status == s)) for s in Status}
+
+    def message(self, i: int) -> str:
+        """The sentence of :class:`~microbeam.integrate.dopri5.EngineResult` for lane ``i``."""
+        return status_message(
+            Status(int(self.status[i])),
+            float(self.t_final[i]),
+            float(self.t_end[i]),
+            n_accepted=int(self.n_accepted[i]),
+            max_steps=self.max_steps,
+            bound=self.bound,
+            ymax=float(np.abs(self.y_final[i]).max()),
+        )
 
 
 # ----------------------------------------------------------------------------------------
@@ -314,11 +333,46 @@ def _gather(src, lo, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs_lanes(Y, OUT, Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST):
+def _gather_nonzero(C2, lo, L):  # pragma: no cover - compiled
+    """Cubic coefficients of lanes ``lo .. lo+L`` that are nonzero in at least one lane.
+
+    Returns the flattened indices ``((j*n + s)*n + t)*n + u`` (ascending) and the
+    coefficients, shape (nnz, L). Skipping a term that is zero in every lane leaves the
+    result unchanged (the scalar :func:`~microbeam.integrate.system.rhs` skips zeros too).
+    """
+    size = C2.shape[1]
+    shared = C2.shape[0] == 1
+    keep = np.zeros(size, dtype=np.bool_)
+    for l in range(L):
+        r = 0 if shared else lo + l
+        for i in range(size):
+            if C2[r, i] != 0.0:
+                keep[i] = True
+    nnz = 0
+    for i in range(size):
+        if keep[i]:
+            nnz += 1
+    idx = np.empty(nnz, dtype=np.int64)
+    k = 0
+    for i in range(size):
+        if keep[i]:
+            idx[k] = i
+            k += 1
+    out = np.empty((nnz, L))
+    for l in range(L):
+        r = 0 if shared else lo + l
+        for p in range(nnz):
+            out[p, l] = C2[r, idx[p]]
+    return idx, out
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_lanes(Y, OUT, Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W):
     """Lane-innermost right-hand side; same arithmetic per lane as ``system.rhs``.
 
-    ``Y, OUT``: (2n, L); ``Mi, Kl``: (n*n, L); ``Cl``: (n**4, L); vectors (n, L);
-    ``kcl, tau0l``: (L,). ``TAU`` receives the torque; ``F, YST`` are (L,) scratch.
+    ``Y, OUT``: (2n, L); ``Mi, Kl``: (n*n, L); ``Cl``: (nnz, L) with flattened indices
+    ``nz``; vectors (n, L); ``kcl, tau0l``: (L,). ``TAU`` (L,) receives the torque;
+    ``F`` (n, L) and ``W`` (L,) are scratch.
     """  # pragma: no cover - compiled
     m, L = Y.shape
     n = m // 2
@@ -328,34 +382,35 @@ def _rhs_lanes(Y, OUT, Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F,
         for l in range(L):
             TAU[l] += kql[i, l] * (Y[i, l] - qrefl[i, l]) + kvl[i, l] * Y[n + i, l]
     for l in range(L):
-        F[l] = 0.0
+        W[l] = 0.0
     for i in range(n):
         for l in range(L):
-            F[l] += cml[i, l] * Y[i, l]
+            W[l] += cml[i, l] * Y[i, l]
     for l in range(L):
-        s = F[l]
+        s = W[l]
         TAU[l] += kcl[l] * (s * s * s)
+    for j in range(n):
+        for l in range(L):
+            F[j, l] = bl[j, l] * TAU[l]
+        for k in range(n):
+            for l in range(L):
+                F[j, l] -= Kl[j * n + k, l] * Y[k, l]
+    for p in range(nz.shape[0]):
+        flat = nz[p]
+        u = flat % n
+        t = (flat // n) % n
+        s = (flat // (n * n)) % n
+        j = flat // (n * n * n)
+        for l in range(L):
+            F[j, l] -= Cl[p, l] * (Y[s, l] * Y[t, l]) * Y[u, l]
     for i in range(n):
         for l in range(L):
             OUT[i, l] = Y[n + i, l]
             OUT[n + i, l] = 0.0
     for j in range(n):
-        for l in range(L):
-            F[l] = bl[j, l] * TAU[l]
-        for k in range(n):
-            for l in range(L):
-                F[l] -= Kl[j * n + k, l] * Y[k, l]
-        for s in range(n):
-            for t in range(n):
-                for l in range(L):
-                    YST[l] = Y[s, l] * Y[t, l]
-                base = ((j * n + s) * n + t) * n
-                for u in range(n):
-                    for l in range(L):
-                        F[l] -= Cl[base + u, l] * YST[l] * Y[u, l]
         for r in range(n):
             for l in range(L):
-                OUT[n + r, l] += Mi[r * n + j, l] * F[l]
+                OUT[n + r, l] += Mi[r * n + j, l] * F[j, l]
 
 
 @njit(cache=True, error_model="numpy")
@@ -402,7 +457,7 @@ def _run_chunk(
     # ---- gather the lane parameters, lane innermost
     Mi = _gather(Minv2, lo, L)
     Kl = _gather(K2, lo, L)
-    Cl = _gather(C2, lo, L)
+    nz, Cl = _gather_nonzero(C2, lo, L)
     bl = _gather(b2, lo, L)
     kql = _gather(kq2, lo, L)
     kvl = _gather(kv2, lo, L)
@@ -419,15 +474,15 @@ def _run_chunk(
     ERR = np.empty((m, L))
     KS = np.empty((7, m, L))
     TAU = np.empty(L)
-    F = np.empty(L)
-    YST = np.empty(L)
+    F = np.empty((n, L))
+    W = np.empty(L)
     T = np.zeros(L)
     TE = np.empty(L)
     H = np.zeros(L)
     HS = np.zeros(L)
     LAST = np.zeros(L, dtype=np.bool_)
-    ST = np.full(L, _RUNNING, dtype=np.int64)
-    EP = np.full(L, ERR_PREV_FLOOR)
+    ST = np.empty(L, dtype=np.int64)
+    EP = np.empty(L)
     REJ = np.zeros(L, dtype=np.bool_)
     NACC = np.zeros(L, dtype=np.int64)
     NREJ = np.zeros(L, dtype=np.int64)
@@ -445,8 +500,10 @@ def _run_chunk(
             Y[i, l] = y0[lo + l, i]
     for l in range(L):
         TE[l] = t_end[lo + l]
+        ST[l] = _RUNNING
+        EP[l] = ERR_PREV_FLOOR
 
-    _rhs_lanes(Y, KS[0], Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST)
+    _rhs_lanes(Y, KS[0], Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
     for l in range(L):
         g = lo + l
         NFEV[l] = 1
@@ -488,7 +545,7 @@ def _run_chunk(
     for i in range(m):
         for l in range(L):
             Ytmp[i, l] = Y[i, l] + H[l] * KS[0, i, l]
-    _rhs_lanes(Ytmp, KS[1], Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST)
+    _rhs_lanes(Ytmp, KS[1], Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
     for l in range(L):
         if ST[l] != _RUNNING:
             continue
@@ -537,27 +594,25 @@ def _run_chunk(
         if n_run == 0:
             break
 
-        for s in range(1, 6):
+        # stages 1..5 and the FSAL stage 6 at y_new; one call site of the lane rhs
+        for s in range(1, 7):
+            inp = Ynew if s == 6 else Ytmp
             for i in range(m):
                 for l in range(L):
-                    Ytmp[i, l] = 0.0
-                for j in range(s):
-                    a = _A[s, j]
-                    for l in range(L):
-                        Ytmp[i, l] += a * KS[j, i, l]
+                    inp[i, l] = 0.0
+                if s < 6:
+                    for j in range(s):
+                        a = _A[s, j]
+                        for l in range(L):
+                            inp[i, l] += a * KS[j, i, l]
+                else:
+                    for j in range(6):
+                        bj = _B[j]
+                        for l in range(L):
+                            inp[i, l] += bj * KS[j, i, l]
                 for l in range(L):
-                    Ytmp[i, l] = Y[i, l] + HS[l] * Ytmp[i, l]
-            _rhs_lanes(Ytmp, KS[s], Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST)
-        for i in range(m):
-            for l in range(L):
-                Ynew[i, l] = 0.0
-            for j in range(6):
-                bj = _B[j]
-                for l in range(L):
-                    Ynew[i, l] += bj * KS[j, i, l]
-            for l in range(L):
-                Ynew[i, l] = Y[i, l] + HS[l] * Ynew[i, l]
-        _rhs_lanes(Ynew, KS[6], Mi, Kl, Cl, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, YST)
+                    inp[i, l] = Y[i, l] + HS[l] * inp[i, l]
+            _rhs_lanes(inp, KS[s], Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
         for i in range(m):
             for l in range(L):
                 ERR[i, l] = 0.0
@@ -909,4 +964,6 @@ def integrate_batch(
         n_fev=o_nfev,
         t_coarse=None if t_coarse is None else tc,
         y_coarse=None if t_coarse is None else coarse,
+        max_steps=max_steps_i,
+        bound=bound_f,
     )

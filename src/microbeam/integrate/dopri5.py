@@ -78,6 +78,8 @@ class Status(IntEnum):
     """A NaN or inf appeared in the state, its derivative or the error estimate."""
 
 
+_STATUSES = tuple(Status)
+
 # ----------------------------------------------------------------------------------------
 # compiled helpers shared with the batched engine
 # ----------------------------------------------------------------------------------------
@@ -448,7 +450,7 @@ def _check_tolerances(rtol: float, atol: float) -> tuple[float, float]:
             f"rtol = {rtol!r} is outside [1e-14, 1e-1]; pass a relative tolerance in that "
             "range (double precision cannot deliver less than 1e-14)."
         )
-    if not (atol_f > 0.0 and np.isfinite(atol_f)):
+    if not (atol_f > 0.0 and math.isfinite(atol_f)):
         raise ParameterError(
             f"atol = {atol!r} must be finite and > 0; pass a positive absolute tolerance such as 1e-12."
         )
@@ -476,10 +478,10 @@ def _check_times(name: str, times: ArrayLike, t_max: float, t_max_name: str) -> 
         raise ParameterError(
             f"{name} has shape {arr.shape} but a 1-D array of times is required; pass a flat sequence."
         )
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ParameterError(f"{name} contains non-finite times; pass finite times.")
-    if arr.size > 1 and np.any(np.diff(arr) < 0.0):
-        k = int(np.argmax(np.diff(arr) < 0.0))
+    if arr.size > 1 and (arr[1:] < arr[:-1]).any():
+        k = int(np.argmax(arr[1:] < arr[:-1]))
         raise ParameterError(
             f"{name} must be sorted in non-decreasing order (found {name}[{k + 1}] = "
             f"{arr[k + 1]:g} < {name}[{k}] = {arr[k]:g}); sort it with np.sort."
@@ -497,7 +499,7 @@ def _check_t_end(t_end: float) -> float:
         t = float(t_end)
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"t_end = {t_end!r} is not a number; pass a finite end time > 0.") from exc
-    if not (t > 0.0 and np.isfinite(t)):
+    if not (t > 0.0 and math.isfinite(t)):
         raise ParameterError(
             f"t_end = {t_end!r} must be finite and > 0 (nondimensional end time); pass a positive end time."
         )
@@ -568,7 +570,7 @@ def integrate_dopri5(
             f"y0 has shape {y0_arr.shape} but the system has 2n = {m} states; pass the "
             f"initial state [q, v] as a vector of length {m}."
         )
-    if not np.all(np.isfinite(y0_arr)):
+    if not np.isfinite(y0_arr).all():
         raise ParameterError(
             f"y0 = {y0_arr.tolist()} contains non-finite entries; pass a finite initial state."
         )
@@ -577,15 +579,16 @@ def integrate_dopri5(
     rtol_f, atol_f = _check_tolerances(rtol, atol)
     max_steps_i, bound_f = _check_limits(max_steps, bound)
     h0_f = float(h0)
-    if not (h0_f >= 0.0 and np.isfinite(h0_f)):
+    if not (h0_f >= 0.0 and math.isfinite(h0_f)):
         raise ParameterError(f"h0 = {h0!r} must be finite and >= 0; pass 0 for the automatic initial step.")
     fixed_f = float(fixed_step)
-    if not (fixed_f >= 0.0 and np.isfinite(fixed_f)):
+    if not (fixed_f >= 0.0 and math.isfinite(fixed_f)):
         raise ParameterError(
             f"fixed_step = {fixed_step!r} must be finite and >= 0; pass 0 for adaptive steps."
         )
 
-    y_save = np.full((t_save_arr.size, m), np.nan)
+    y_save = np.empty((t_save_arr.size, m))
+    y_save.fill(np.nan)
     y_final = np.empty(m)
     code, n_valid, t_final, n_acc, n_rej, n_fev = _dopri5_kernel(
         y0_arr,
@@ -601,7 +604,7 @@ def integrate_dopri5(
         y_save,
         y_final,
     )
-    status = Status(code)
+    status = _STATUSES[code]
     message = status_message(
         status,
         t_final,
@@ -609,7 +612,7 @@ def integrate_dopri5(
         n_accepted=n_acc,
         max_steps=max_steps_i,
         bound=bound_f,
-        ymax=float(np.max(np.abs(y_final))),
+        ymax=float(np.abs(y_final).max()) if status == Status.DIVERGED else 0.0,
     )
     return EngineResult(
         t_save=t_save_arr,

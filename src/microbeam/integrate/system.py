@@ -21,6 +21,7 @@ units of the model's torque scale); the arrays are float64.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TypeAlias
 
@@ -80,6 +81,9 @@ def torque(y, Minv, K, C, b, kq, kv, qref, cm, kc, tau0):  # pragma: no cover - 
 def rhs(y, out, Minv, K, C, b, kq, kv, qref, cm, kc, tau0):  # pragma: no cover - compiled
     """Right-hand side ``y' = f(y)`` of the closed loop (compiled, allocation free).
 
+    Terms of the cubic tensor that are exactly zero are skipped (the tensor is usually
+    sparse); for finite states this does not change the result.
+
     Parameters
     ----------
     y : ndarray, shape (2n,)
@@ -109,7 +113,9 @@ def rhs(y, out, Minv, K, C, b, kq, kv, qref, cm, kc, tau0):  # pragma: no cover 
             for t in range(n):
                 yst = ys * y[t]
                 for u in range(n):
-                    f -= C[j, s, t, u] * yst * y[u]
+                    c = C[j, s, t, u]
+                    if c != 0.0:  # the cubic tensor is usually sparse
+                        f -= c * yst * y[u]
         for r in range(n):
             out[n + r] += Minv[r, j] * f
     return tau
@@ -140,7 +146,7 @@ def _finite_scalar(name: str, value: object) -> float:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"{name} = {value!r} is not a real number; pass a float.") from exc
-    if not np.isfinite(x):
+    if not math.isfinite(x):
         raise ParameterError(f"{name} = {x} must be finite; pass a finite float.")
     return x
 
