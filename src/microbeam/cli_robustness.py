@@ -1,1 +1,307 @@
-"""Robustness commands of the ``microbeam`` CLI (robustness, montecarlo, spillover)."""
+"""Robustness commands of the ``microbeam`` CLI (robustness, montecarlo, spillover).
+
+Registered on :data:`microbeam.cli.app` when :func:`microbeam.cli.main` imports this
+module. The commands only parse flags, call :mod:`microbeam.robustness`,
+:mod:`microbeam.montecarlo`, :mod:`microbeam.spillover` and print; the controller
+is always the controlled Lagrangian designed on the one-mode model (eq. 4) of the
+scenario, with the gains of ``--a/--eps/--omega`` (default
+:data:`microbeam.control.gains.DEFAULT_GAINS`).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from microbeam.cli import (
+    AOpt,
+    CliExitError,
+    ConfigOpt,
+    EpsOpt,
+    JsonOpt,
+    OmegaOpt,
+    SiOpt,
+    app,
+    console,
+    gains_from_cli,
+    print_json,
+    scenario_model,
+)
+from microbeam.errors import ParameterError
+
+PlantModesOpt = Annotated[int | None, typer.Option(
+    "--modes", help="Modes N of the plant (the controller stays designed on the one-mode model); "
+                    "default: model.modes of the config, else 1.")]
+RangeOpt = Annotated[tuple[float, float] | None, typer.Option(
+    "--range", help="LO HI: range of the relative change delta = (p - p0)/p0 searched, "
+                    "-1 < LO < 0 < HI (default -0.5 0.5).")]
+GridOpt = Annotated[int, typer.Option("--grid", help="Grid points in delta used to bracket the crossings.")]
+
+_PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def _design(config: Path | None, a, eps, omega, si: bool):
+    """Design model (one mode, theory of the config), gains and CL controller from the flags."""
+    from microbeam.control.lagrangian import design_controlled_lagrangian
+
+    model = scenario_model(config, 1, None, None)
+    gains = gains_from_cli(model, a, eps, omega, si)
+    return model, gains, design_controlled_lagrangian(model, gains)
+
+
+def _plant_modes(config: Path | None, modes: int | None) -> int:
+    from microbeam.config import load_config
+
+    n = modes if modes is not None else (load_config(config).modes or 1)
+    if n < 1:
+        raise ParameterError(f"--modes {n} must be >= 1 (number of plant modes N).")
+    return int(n)
+
+
+def _range(delta_range: tuple[float, float] | None) -> tuple[float, float]:
+    lo, hi = delta_range if delta_range is not None else (-0.5, 0.5)
+    if not (-1 < lo < 0 < hi and math.isfinite(hi)):
+        raise ParameterError(
+            f"--range {lo:g} {hi:g} must satisfy -1 < LO < 0 < HI (relative changes); e.g. --range -0.5 0.5."
+        )
+    return float(lo), float(hi)
+
+
+def _fmt_delta(c) -> str:
+    return "none in range" if c is None else f"{c.delta:.6f}"
+
+
+def _fmt_freq(c) -> tuple[str, str]:
+    if c is None or c.crossing != "hopf":
+        return ("-", "-")
+    return (f"{c.frequency_rad_s:.6g}", f"{c.frequency_rad_s / (2 * math.pi):.6g}")
+
+
+def _span(r) -> str:
+    return "-" if r is None else f"[{r[0]:.4g}, {r[1]:.4g}]"
+
+
+@app.command("robustness")
+def robustness_cmd(
+    param: Annotated[str, typer.Option("--param", help="Parameter to perturb: length, width, thickness, "
+                                       "youngs_modulus, density, hub_inertia (length_scale, l0, l1, l2 "
+                                       "need a nonzero nominal value).")],
+    config: ConfigOpt = None,
+    a: AOpt = None,
+    eps: EpsOpt = None,
+    omega: OmegaOpt = None,
+    si: SiOpt = False,
+    modes: PlantModesOpt = None,
+    delta_range: RangeOpt = None,
+    grid: GridOpt = 201,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write max Re(lambda) against delta with the "
+                                              "critical points and the eq. (34) region (.png, .pdf, .svg).")]
+    = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Critical relative change of one parameter for the fixed-gain CL controller (eqs. 27-34, Fig. 4).
+
+    The plant is re-derived at p = p0 (1 + delta) (eq. 28); the controller
+    stays designed on the nominal one-mode model. Stability is decided by the
+    eigenvalues of the linearised closed loop; the critical deltas are the
+    nearest sign changes of the largest real part on either side of 0,
+    refined to 1e-6. The paper's condition (eq. 34) is evaluated on the same
+    grid (one-mode plant only). Exit status 3 for gains violating eq. (26).
+    """
+    from microbeam.robustness import critical_perturbations, undamped_line_deltas
+
+    if plot is not None and plot.suffix.lower() not in _PLOT_SUFFIXES:
+        raise ParameterError(
+            f"--plot {str(plot)!r} has suffix {plot.suffix!r}; use one of {', '.join(_PLOT_SUFFIXES)}."
+        )
+    lo, hi = _range(delta_range)
+    n_plant = _plant_modes(config, modes)
+    model, gains, ctrl = _design(config, a, eps, omega, si)
+    res = critical_perturbations(model, ctrl, param, delta_range=(lo, hi), n_grid=grid, n_modes=n_plant)
+    out = res.to_dict()
+    out["n_modes_plant"] = n_plant
+    out["delta_range"] = [lo, hi]
+    out["theory"] = model.theory
+    out["omega1_rad_s"] = model.omega1
+    out["gains"] = gains.to_dict()
+    out["gains_si"] = gains.to_si(model).to_dict()
+    if n_plant == 1:
+        out["paper_condition"] = {"applicable": True, **out["paper_condition"]}
+        out["undamped_line_deltas"] = [
+            {"delta": m.delta, "frequency_rad_s": m.frequency_rad_s}
+            for m in undamped_line_deltas(model, ctrl, param, delta_range=(lo, hi))
+        ]
+    else:
+        out["paper_condition"] = {"applicable": False,
+                                  "reason": "eq. (34) is derived for the one-mode plant of eq. (4)"}
+        out["paper_condition_grid"] = None
+    if plot is not None:
+        from matplotlib.figure import Figure
+
+        from microbeam.robustness_maps import plot_robustness
+
+        fig = Figure(figsize=(7.0, 4.6), layout="constrained")
+        plot_robustness(res, fig.add_subplot(), omega1=model.omega1)
+        try:
+            fig.savefig(plot, dpi=150)
+        except OSError as exc:
+            raise CliExitError(
+                2, f"error: cannot write --plot {str(plot)!r}: {exc.strerror or exc}; check the directory."
+            ) from None
+        out["plot"] = str(plot)
+    if as_json:
+        print_json(out)
+        return
+    console.print(f"[bold]Robustness to {param}[/bold]: CL controller ({gains}) designed on the one-mode "
+                  f"model, plant with N = {n_plant} mode(s), theory '{model.theory}', delta in "
+                  f"[{lo:g}, {hi:g}] ({res.deltas.size} grid points)")
+    console.print("Nominal closed loop: " + ("[green]asymptotically stable[/green]" if res.nominal_stable
+                                             else "[red]not asymptotically stable[/red]"))
+    t = Table(title=f"Critical relative change of {param} (eigenvalues of the linearised loop)")
+    for col in ("side", "critical delta [-]", "crossing", "frequency [rad/s]", "frequency [Hz]"):
+        t.add_column(escape(col), justify="right" if col != "side" else "left")
+    for side, c in (("below 0", res.lower), ("above 0", res.upper)):
+        t.add_row(side, _fmt_delta(c), "-" if c is None else c.crossing, *_fmt_freq(c))
+    console.print(t)
+    pc = out["paper_condition"]
+    if pc["applicable"]:
+        console.print(
+            f"Paper's condition eq. (34): holds on {pc['agree_stable'] + pc['paper_fails']} of "
+            f"{res.deltas.size} grid points. Agrees (stable) {pc['agree_stable']}, agrees (unstable) "
+            f"{pc['agree_unstable']}; holds although the loop is unstable (fails) {pc['paper_fails']} "
+            f"{_span(pc['paper_fails_range'])}; does not hold although the loop is stable "
+            f"(only sufficient) {pc['paper_only_sufficient']} {_span(pc['paper_only_sufficient_range'])}."
+        )
+    else:
+        console.print("Paper's condition eq. (34): not applicable (derived for the one-mode plant).")
+    if plot is not None:
+        console.print(f"Plot written to {plot}")
+
+
+@app.command("montecarlo")
+def montecarlo_cmd(
+    param: Annotated[list[str], typer.Option(
+        "--param", help="NAME=DIST, repeatable. DIST of the relative change: uniform:LO:HI, normal:SD, "
+                        "normal:MEAN:SD, truncnormal:SD:LO:HI or truncnormal:MEAN:SD:LO:HI "
+                        "(e.g. --param length=uniform:-0.1:0.1 --param density=normal:0.02).")],
+    samples: Annotated[int, typer.Option("--samples", help="Number of samples.")] = 1000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed (>= 0); the same seed gives the same samples.")]
+    = 0,
+    config: ConfigOpt = None,
+    a: AOpt = None,
+    eps: EpsOpt = None,
+    omega: OmegaOpt = None,
+    si: SiOpt = False,
+    modes: PlantModesOpt = None,
+    interval: Annotated[str, typer.Option("--interval", help="Confidence interval: wilson or "
+                                          "clopper-pearson.")] = "wilson",
+    as_json: JsonOpt = False,
+) -> None:
+    """Probability of stability under joint parameter uncertainty (eq. 28), with a 95% interval.
+
+    Each sample changes every listed parameter, p = p0 (1 + delta), with
+    delta drawn from its distribution (relative to the nominal device), and
+    decides stability of the fixed-gain CL loop from the eigenvalues of its
+    linearisation. Each parameter has its own generator seeded from --seed.
+
+    \b
+    Distribution syntax (relative changes, -1 < delta):
+      uniform:LO:HI              uniform on [LO, HI)
+      normal:SD                  normal, mean 0
+      normal:MEAN:SD             normal
+      truncnormal:SD:LO:HI       normal (mean 0) truncated to [LO, HI]
+      truncnormal:MEAN:SD:LO:HI  normal truncated to [LO, HI]
+    Example: microbeam montecarlo --param length=uniform:-0.1:0.1 --param density=normal:0.02
+    """
+    from microbeam.montecarlo import monte_carlo, parse_param_spec
+
+    spec = parse_param_spec(param)
+    n_plant = _plant_modes(config, modes)
+    model, gains, ctrl = _design(config, a, eps, omega, si)
+    res = monte_carlo(model, ctrl, spec, samples, seed, n_modes=n_plant, interval=interval,
+                      progress=not as_json)
+    out = res.to_dict()
+    out["gains"] = gains.to_dict()
+    out["theory"] = model.theory
+    if as_json:
+        print_json(out)
+        return
+    console.print(f"[bold]Monte Carlo[/bold]: CL controller ({gains}), plant with N = {n_plant} mode(s), "
+                  f"{res.n_samples} samples, seed {res.seed}")
+    t = Table(title="Relative changes (eq. 28: p = p0 (1 + delta))")
+    for col in ("parameter", "distribution", "sample min", "sample max"):
+        t.add_column(escape(col))
+    for j, (n, d) in enumerate(zip(res.names, res.distributions, strict=True)):
+        t.add_row(n, str(d), f"{res.samples[:, j].min():.4g}", f"{res.samples[:, j].max():.4g}")
+    console.print(t)
+    lo, hi = res.ci
+    console.print(f"Stable samples: {res.n_stable} / {res.n_samples}; P(stable) = {res.probability:.4f}, "
+                  f"{100 * res.confidence:g}% {res.interval} interval [{lo:.4f}, {hi:.4f}]")
+    w = res.worst
+    console.print("Worst sample: " + ", ".join(f"{n} = {w[n]:+.4f}" for n in res.names)
+                  + f" -> max Re(lambda) = {w['max_real_rad_s']:.5g} 1/s")
+
+
+@app.command("spillover")
+def spillover_cmd(
+    config: ConfigOpt = None,
+    a: AOpt = None,
+    eps: EpsOpt = None,
+    omega: OmegaOpt = None,
+    si: SiOpt = False,
+    max_modes: Annotated[int, typer.Option("--max-modes", help="Largest plant mode count N.")] = 8,
+    param: Annotated[str, typer.Option("--param", help="Parameter whose critical changes are computed "
+                                       "for every N.")] = "length",
+    delta_range: RangeOpt = None,
+    t_end: Annotated[float, typer.Option("--t-end", help="Horizon [s] of the worst-case simulation.")]
+    = 2e-3,
+    no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Skip the worst-case simulation.")]
+    = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """The CL controller designed on the one-mode model applied to plants with N = 1..max-modes modes.
+
+    For each N: nominal stability, largest closed-loop real part, eigenvalue
+    margin min(-Re lambda), least-damped pole, and the critical relative
+    changes of --param. The plant with the smallest margin is then simulated
+    (nonlinear, dopri5) from the paper's initial condition q_f = 1e-7 m.
+    """
+    from microbeam.spillover import spillover
+
+    lo, hi = _range(delta_range)
+    if max_modes < 1:
+        raise ParameterError(f"--max-modes {max_modes} must be >= 1.")
+    model, gains, ctrl = _design(config, a, eps, omega, si)
+    res = spillover(model, ctrl, max_modes=max_modes, name=param, delta_range=(lo, hi),
+                    simulate_worst=not no_simulate, t_end=t_end)
+    out = res.to_dict()
+    out["gains"] = gains.to_dict()
+    if as_json:
+        print_json(out)
+        return
+    console.print(f"[bold]Spillover[/bold]: CL controller ({gains}) designed on the one-mode model, "
+                  f"plants with N = 1..{max_modes} modes; critical changes of {param} in [{lo:g}, {hi:g}]")
+    t = Table(title="Nominal closed loop and robustness per plant mode count")
+    for col in ("N", "stable", "max Re\n[1/s]", "margin\n[1/s]", "|Im|\n[rad/s]", "zeta\n[-]",
+                "critical\ndelta < 0", "critical\ndelta > 0"):
+        t.add_column(escape(col), justify="right")
+    for c in res.cases:
+        t.add_row(str(c.n_modes), "yes" if c.nominal_stable else "[red]NO[/red]", f"{c.max_real_rad_s:.4g}",
+                  f"{c.margin_rad_s:.4g}", f"{c.least_damped_frequency_rad_s:.3e}",
+                  f"{c.least_damped_ratio:.2g}", *("none" if x is None else f"{x.delta:.5f}"
+                                                   for x in (c.lower, c.upper)))
+    console.print(t)
+    console.print(f"|Im|, zeta: least-damped pole; critical delta: relative change of {param} where the "
+                  f"loop loses stability ('none': stable over the range).")
+    console.print(f"Worst case (smallest margin): N = {res.worst_n_modes}")
+    if res.response is not None:
+        r = res.response
+        console.print(f"Nonlinear response, N = {r.n_modes}, {r.t_end_s:g} s: status {r.status}; "
+                      f"tip envelope {r.tip_envelope_first_m:.3g} m (first tenth) -> "
+                      f"{r.tip_envelope_last_m:.3g} m (last tenth), ratio {r.decay_ratio:.3g}; "
+                      f"peak |tau| {r.peak_tau_N_m:.3g} N m; energy ratio {r.energy_ratio:.3g}")
