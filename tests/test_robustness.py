@@ -194,7 +194,8 @@ def test_pd_and_cl_with_unit_abar_are_robust_to_length(model):
     r_cl = critical_perturbations(model, cl, "length")
     assert r_cl.lower is None and r_cl.upper is None
     np.testing.assert_allclose(r_cl.max_real, r_pd.max_real, rtol=1e-8, atol=1e-12)
-    assert not r_pd.paper_condition.any()  # eq. (34) is only evaluated for the CL on one mode
+    assert r_pd.paper_condition is None  # eq. (34) is only evaluated for the CL on one mode
+    assert r_pd.agreement()["applicable"] is False
 
 
 # ------------------------------------------------------------------------------------------------
@@ -202,8 +203,10 @@ def test_pd_and_cl_with_unit_abar_are_robust_to_length(model):
 # ------------------------------------------------------------------------------------------------
 def test_agreement_dict_default_gains(res):
     ag = res.agreement()
-    assert set(ag) == {"agree_stable", "agree_unstable", "paper_fails", "paper_fails_range",
-                       "paper_only_sufficient", "paper_only_sufficient_range"}
+    assert set(ag) == {"applicable", "agree_stable", "agree_unstable", "paper_fails", "paper_fails_range",
+                       "paper_fails_intervals", "paper_only_sufficient", "paper_only_sufficient_range",
+                       "paper_only_sufficient_intervals"}
+    np.testing.assert_allclose(ag["paper_fails_intervals"], [[-0.165, -0.08]], atol=1e-9)
     assert ag["agree_stable"] + ag["agree_unstable"] + ag["paper_fails"] + ag["paper_only_sufficient"] \
         == res.deltas.size
     # eq. (34) holds on [-0.165, 0.2]: it fails (holds, loop unstable) just beyond the critical delta ...
@@ -281,3 +284,10 @@ def test_nonlinear_response_decays_inside_and_grows_outside(model, ctrl, res):
     # linear rates at +-0.005 are about -+154 1/s: a factor e^(-+2.3) over 15 ms
     assert inside < 0.3
     assert outside > 3.0
+
+
+def test_length_scale_of_a_theory_that_ignores_it_is_refused():
+    model = HubBeamModel.from_device(TABLE1.replace(l0=1e-6), theory="paper")
+    ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS)
+    with pytest.raises(ParameterError, match=r"'l0' does not enter the 'paper' theory"):
+        critical_perturbations(model, ctrl, "l0")

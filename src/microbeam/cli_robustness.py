@@ -131,15 +131,10 @@ def robustness_cmd(
     out["gains"] = gains.to_dict()
     out["gains_si"] = gains.to_si(model).to_dict()
     if n_plant == 1:
-        out["paper_condition"] = {"applicable": True, **out["paper_condition"]}
         out["undamped_line_deltas"] = [
             {"delta": m.delta, "frequency_rad_s": m.frequency_rad_s}
             for m in undamped_line_deltas(model, ctrl, param, delta_range=(lo, hi))
         ]
-    else:
-        out["paper_condition"] = {"applicable": False,
-                                  "reason": "eq. (34) is derived for the one-mode plant of eq. (4)"}
-        out["paper_condition_grid"] = None
     if plot is not None:
         from matplotlib.figure import Figure
 

@@ -53,10 +53,23 @@ __all__ = [
 ]
 
 
+_THEORY_SCALES = {
+    "length_scale": ("paper", "couple-stress"),
+    "l0": ("strain-gradient",),
+    "l1": ("strain-gradient",),
+    "l2": ("strain-gradient",),
+}
+
+
 def _check_param(name: str, model: HubBeamModel) -> None:
     if name not in PARAMETER_NAMES:
         raise ParameterError(
             f"Unknown parameter {name!r}; valid names are {', '.join(PARAMETER_NAMES)}."
+        )
+    if name in _THEORY_SCALES and model.theory not in _THEORY_SCALES[name]:
+        raise ParameterError(
+            f"Parameter {name!r} does not enter the {model.theory!r} theory, so perturbing it changes "
+            f"nothing; use a theory among {', '.join(_THEORY_SCALES[name])} (--theory / [model] theory)."
         )
     if getattr(model.device, name) == 0.0:
         raise ParameterError(
@@ -66,9 +79,30 @@ def _check_param(name: str, model: HubBeamModel) -> None:
 
 
 def perturbed_plant(model: HubBeamModel, name: str, delta: float, n_modes: int | None = None) -> Plant:
-    """Plant re-derived with ``name`` changed by ``delta`` (eq. 28), N modes (default: the model's)."""
-    base = Plant.from_device(model.device, n_modes or model.n_modes, model.theory)
-    return base if delta == 0 else base.perturbed(name, delta)
+    """Plant re-derived with ``name`` changed by ``delta`` (eq. 28), N modes (default: the model's).
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        Nominal model (device and theory).
+    name : str
+        Parameter name.
+    delta : float
+        Relative change [-].
+    n_modes : int, optional
+        Modes of the plant.
+
+    Returns
+    -------
+    Plant
+        The perturbed plant.
+    """
+    device = model.device if delta == 0 else model.device.perturbed(name, delta)
+    return Plant(
+        model=HubBeamModel.from_device(device, n_modes or model.n_modes, model.theory),
+        nominal=model.device,
+        perturbation=() if delta == 0 else ((name, float(delta)),),
+    )
 
 
 def max_real_part(
@@ -133,8 +167,9 @@ class RobustnessResult:
         Largest closed-loop real part on the grid, normalised by omega_1 [-].
     lower, upper : CriticalPerturbation or None
         Nearest critical change below / above 0 within the range (None if none).
-    paper_condition : numpy.ndarray
-        Verdict of eq. (34) on the grid (True: the paper's condition holds).
+    paper_condition : numpy.ndarray or None
+        Verdict of eq. (34) on the grid (True: the paper's condition holds); None where it
+        does not apply (a controller other than the CL, or a plant with N > 1 modes).
     nominal_stable : bool
         Whether the nominal closed loop (delta = 0) is asymptotically stable.
     """
@@ -144,7 +179,7 @@ class RobustnessResult:
     max_real: np.ndarray
     lower: CriticalPerturbation | None
     upper: CriticalPerturbation | None
-    paper_condition: np.ndarray
+    paper_condition: np.ndarray | None
     nominal_stable: bool
 
     @property
@@ -158,22 +193,41 @@ class RobustnessResult:
         Returns
         -------
         dict
-            Counts and delta ranges of: both stable, both unstable, paper says
-            stable but the loop is unstable (the condition *fails*), paper says
-            nothing but the loop is stable (the condition is only *sufficient*).
+            ``applicable`` and, where it applies, counts of grid points where both say
+            stable, both say unstable, the paper says stable but the loop is unstable
+            (the condition *fails*), the paper says nothing but the loop is stable (the
+            condition is only *sufficient*); for the last two the span ``*_range``
+            (smallest and largest delta) and the contiguous ``*_intervals`` of the grid.
         """
+        if self.paper_condition is None:
+            return {"applicable": False,
+                    "reason": "eq. (34) is derived for the CL controller on the one-mode plant of eq. (4)"}
         st, pc = self.stable, self.paper_condition
 
         def span(mask):
             return [float(self.deltas[mask].min()), float(self.deltas[mask].max())] if mask.any() else None
 
+        def intervals(mask):
+            out, start = [], None
+            for i, m in enumerate(mask):
+                if m and start is None:
+                    start = i
+                if start is not None and (not m or i == mask.size - 1):
+                    end = i if m else i - 1
+                    out.append([float(self.deltas[start]), float(self.deltas[end])])
+                    start = None
+            return out
+
         return {
+            "applicable": True,
             "agree_stable": int(np.sum(st & pc)),
             "agree_unstable": int(np.sum(~st & ~pc)),
             "paper_fails": int(np.sum(~st & pc)),
             "paper_fails_range": span(~st & pc),
+            "paper_fails_intervals": intervals(~st & pc),
             "paper_only_sufficient": int(np.sum(st & ~pc)),
             "paper_only_sufficient_range": span(st & ~pc),
+            "paper_only_sufficient_intervals": intervals(st & ~pc),
         }
 
     def to_dict(self) -> dict:
@@ -191,14 +245,15 @@ class RobustnessResult:
             "frequency_lower_rad_s": lo[2],
             "frequency_upper_rad_s": hi[2],
             "nominal_stable": self.nominal_stable,
-            "paper_condition": {
-                "holds_everywhere": bool(self.paper_condition.all()),
-                "holds_nowhere": bool(not self.paper_condition.any()),
-                **self.agreement(),
-            },
+            "paper_condition": (
+                {"holds_everywhere": bool(self.paper_condition.all()),
+                 "holds_nowhere": bool(not self.paper_condition.any()), **self.agreement()}
+                if self.paper_condition is not None else self.agreement()
+            ),
             "deltas": self.deltas.tolist(),
             "max_real_over_omega1": self.max_real.tolist(),
-            "paper_condition_grid": self.paper_condition.tolist(),
+            "paper_condition_grid": (None if self.paper_condition is None
+                                     else self.paper_condition.tolist()),
         }
 
 
@@ -277,7 +332,7 @@ def critical_perturbations(
     if isinstance(controller, ControlledLagrangian) and (n_modes or model.n_modes) == 1:
         pc = np.array([paper_condition(model, controller, name, d).holds for d in deltas])
     else:
-        pc = np.zeros(deltas.size, dtype=bool)
+        pc = None
     return RobustnessResult(param=name, deltas=deltas, max_real=mr, lower=lower, upper=upper,
                             paper_condition=pc, nominal_stable=nominal_stable)
 

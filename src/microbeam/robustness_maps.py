@@ -328,7 +328,7 @@ def plot_robustness(result: RobustnessResult, ax=None, *, omega1: float | None =
         fig = Figure(figsize=(7.0, 4.6), layout="constrained")
         ax = fig.add_subplot()
     d, mr, pc = result.deltas, result.max_real, result.paper_condition
-    if pc.any():
+    if pc is not None and pc.any():
         ax.fill_between(d, 0, 1, where=pc, step="mid", color="tab:green", alpha=0.18, linewidth=0,
                         transform=ax.get_xaxis_transform(), label="eq. (34) holds")
     ax.axhline(0.0, color="0.3", linewidth=0.8)
