@@ -1,0 +1,237 @@
+"""Tests of plant + controller -> closed loop (closed_loop.py): nondimensional system and linearisation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from microbeam.closed_loop import as_plant, linearize, nondim_system
+from microbeam.control import (
+    DEFAULT_GAINS,
+    Gains,
+    check_gains,
+    design_controlled_lagrangian,
+    design_lqr,
+    design_pd,
+)
+from microbeam.errors import ParameterError
+from microbeam.feedback import FeedbackLaw, embed_coordinates
+from microbeam.model import HubBeamModel
+from microbeam.plant import Plant
+from microbeam.scaling import Scales
+
+MODEL = HubBeamModel.from_device()
+M = np.array(MODEL.mass_matrix)
+RHO = M[0, 0] * M[1, 1] / M[0, 1] ** 2
+
+
+def plant_rhs_si(model: HubBeamModel, law: FeedbackLaw, x: np.ndarray) -> np.ndarray:
+    """x' of M q'' + g(q) = W tau (eq. 4, N modes) in SI, straight from the model."""
+    n = model.n_dof
+    q, qd = x[:n], x[n:]
+    tau = float(law.torque(q, qd))
+    w = np.zeros(n)
+    w[-1] = 1.0
+    qdd = np.linalg.solve(model.mass_matrix, w * tau - model.elastic_force(q))
+    return np.concatenate([qd, qdd])
+
+
+def direct_state_matrix(plant_model: HubBeamModel, ctrl, step: float = 1e-6) -> np.ndarray:
+    """SI state matrix from the plant's M, K and the torque Jacobian of ``ctrl.tau`` (finite differences)."""
+    n, nd = plant_model.n_dof, ctrl.model.n_dof
+    sc = Scales.from_model(ctrl.model)
+    x_ref = np.zeros(2 * nd)
+    x_ref[nd - 1] = ctrl.target_angle
+    jac = np.zeros(2 * nd)
+    for i in range(2 * nd):
+        dx = np.zeros(2 * nd)
+        dx[i] = step * sc.state[i]
+        xp, xm = x_ref + dx, x_ref - dx
+        jac[i] = (float(ctrl.tau(xp[:nd], xp[nd:])) - float(ctrl.tau(xm[:nd], xm[nd:]))) / (2 * dx[i])
+    # the controller sees plant modes 1..N_design and the hub angle
+    kq, kv = np.zeros(n), np.zeros(n)
+    idx = [*range(nd - 1), n - 1]
+    kq[idx], kv[idx] = jac[:nd], jac[nd:]
+    k = np.zeros((n, n))
+    k[:-1, :-1] = plant_model.stiffness
+    w = np.zeros(n)
+    w[-1] = 1.0
+    minv = np.linalg.inv(plant_model.mass_matrix)
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = minv @ (np.outer(w, kq) - k)
+    a[n:, n:] = minv @ np.outer(w, kv)
+    return a
+
+
+def sorted_eigs(a: np.ndarray) -> np.ndarray:
+    ev = np.linalg.eigvals(a)
+    return ev[np.lexsort((ev.imag, -ev.real))]
+
+
+def nondim(a_si: np.ndarray, model: HubBeamModel) -> np.ndarray:
+    x = Scales.from_model(model).state
+    return a_si / model.omega1 / x[:, None] * x[None, :]
+
+
+# ----------------------------------------------------------------------------------------
+# Nondimensional system
+# ----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n_modes", [1, 3])
+def test_nondim_rhs_equals_si_equations_of_motion(n_modes):
+    """The polynomial system the integrators run is eq. (4) + the torque, rescaled."""
+    plant = Plant.from_device(n_modes=n_modes).perturbed("length", -0.05)
+    ctrl = design_controlled_lagrangian(MODEL, DEFAULT_GAINS, target_angle=1e-3)
+    law = ctrl.feedback_law(n_modes)
+    sysnd = nondim_system(plant, law)
+    sc = sysnd.scales
+    ref = Scales.from_model(plant.model)
+    assert (sc.time, sc.length, sc.angle, sc.energy) == (ref.time, ref.length, ref.angle, ref.energy)
+    rng = np.random.default_rng(5)
+    n = plant.model.n_dof
+    for _ in range(5):
+        y = rng.uniform(-1, 1, 2 * n)
+        x = sc.to_si(y)
+        q, v = y[:n], y[n:]
+        tau = sysnd.kq @ (q - sysnd.qref) + sysnd.kv @ v + sysnd.kc * (sysnd.cm @ q) ** 3 + sysnd.tau0
+        force = sysnd.K @ q + np.einsum("rstu,s,t,u->r", sysnd.C, q, q, q)
+        dy = np.concatenate([v, sysnd.Minv @ (sysnd.b * tau - force)])
+        want = plant_rhs_si(plant.model, law, x) * sc.time / sc.state
+        np.testing.assert_allclose(dy, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+        assert tau * sc.torque == pytest.approx(float(law.torque(x[:n], x[n:])), rel=1e-9)
+
+
+def test_nondim_mass_matrix_is_order_one():
+    sysnd = nondim_system(MODEL, design_controlled_lagrangian(MODEL, DEFAULT_GAINS).feedback_law())
+    m_nd = np.linalg.inv(sysnd.Minv)
+    d = MODEL.device
+    mb, L = d.beam_mass, d.length
+    # m11 = m_b (mode normalisation), m12 = m_b L int xi phi, m22 = J_h + m_b L^2 / 3
+    want = np.array([[1.0, M[0, 1] / (mb * L)], [M[0, 1] / (mb * L), d.hub_inertia / (mb * L**2) + 1 / 3]])
+    np.testing.assert_allclose(m_nd, want, rtol=1e-9)
+    assert 0.5 < m_nd[0, 1] < 0.6
+    assert sysnd.K[0, 0] == pytest.approx(1.0, rel=1e-9)
+
+
+def test_nondim_system_refuses_mismatched_law_and_bad_plant():
+    law = design_controlled_lagrangian(MODEL, DEFAULT_GAINS).feedback_law(1)
+    with pytest.raises(ParameterError, match=r"feedback_law\(2\)"):
+        nondim_system(Plant.from_device(n_modes=2), law)
+    with pytest.raises(ParameterError, match="plant must be"):
+        as_plant("table1")
+    p = Plant.from_model(MODEL)
+    assert as_plant(p) is p
+    assert as_plant(MODEL).model is MODEL
+
+
+def test_embed_coordinates():
+    p = embed_coordinates(1, 3)
+    np.testing.assert_array_equal(p, [[1, 0, 0, 0], [0, 0, 0, 1]])
+    np.testing.assert_array_equal(embed_coordinates(2, 2), np.eye(3))
+    with pytest.raises(ParameterError, match="at least 2 modes"):
+        embed_coordinates(2, 1)
+
+
+# ----------------------------------------------------------------------------------------
+# Linearisation
+# ----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n_modes", [1, 2, 3])
+def test_linearize_shape_and_direct_si_construction(n_modes):
+    plant = Plant.from_device(n_modes=n_modes)
+    ctrl = design_controlled_lagrangian(MODEL, DEFAULT_GAINS, target_angle=2e-3)
+    lin = linearize(plant, ctrl)
+    n = 2 * (n_modes + 1)
+    assert lin.state_matrix.shape == (n, n)
+    assert lin.state_matrix_nondim.shape == (n, n)
+    assert lin.eigenvalues.shape == (n,)
+    a = direct_state_matrix(plant.model, ctrl)
+    # compare in the plant's nondimensional units (the SI matrix spans many decades)
+    np.testing.assert_allclose(nondim(lin.state_matrix, plant.model), nondim(a, plant.model),
+                               rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(lin.state_matrix_nondim, nondim(lin.state_matrix, plant.model),
+                               rtol=1e-10, atol=1e-12)
+    ev = sorted_eigs(a)
+    scale = np.abs(ev).max()
+    np.testing.assert_allclose(lin.eigenvalues, ev, rtol=0, atol=1e-6 * scale)
+    assert np.all(np.diff(lin.eigenvalues.real) <= 0)
+    assert lin.max_real == float(lin.eigenvalues.real.max())
+
+
+def test_linearize_perturbed_plant_uses_plant_matrices():
+    plant = Plant.from_model(MODEL).perturbed("length", -0.09)
+    ctrl = design_controlled_lagrangian(MODEL, DEFAULT_GAINS)
+    lin = linearize(plant, ctrl)
+    a = direct_state_matrix(plant.model, ctrl)
+    np.testing.assert_allclose(lin.eigenvalues, sorted_eigs(a), atol=1e-6 * np.abs(lin.eigenvalues).max())
+    assert not np.allclose(lin.eigenvalues, linearize(MODEL, ctrl).eigenvalues, rtol=1e-3)
+
+
+def test_linearize_matches_jacobian_of_nonlinear_rhs():
+    plant = Plant.from_device(n_modes=2)
+    ctrl = design_controlled_lagrangian(MODEL, DEFAULT_GAINS, target_angle=1e-3)
+    law = ctrl.feedback_law(2)
+    sc = Scales.from_model(plant.model)
+    x_ref = np.zeros(6)
+    x_ref[2] = 1e-3
+    jac = np.zeros((6, 6))
+    for j in range(6):
+        dx = np.zeros(6)
+        dx[j] = 1e-6 * sc.state[j]
+        jac[:, j] = (plant_rhs_si(plant.model, law, x_ref + dx)
+                     - plant_rhs_si(plant.model, law, x_ref - dx)) / (2 * dx[j])
+    lin = linearize(plant, ctrl)
+    np.testing.assert_allclose(nondim(lin.state_matrix, plant.model), nondim(jac, plant.model),
+                               rtol=1e-6, atol=1e-8)
+
+
+@pytest.mark.parametrize("ctrl_factory", [
+    lambda m: design_controlled_lagrangian(m, DEFAULT_GAINS),
+    lambda m: design_pd(m),
+    lambda m: design_lqr(m),
+])
+def test_linearize_any_controller(ctrl_factory):
+    ctrl = ctrl_factory(MODEL)
+    lin = linearize(Plant.from_device(n_modes=2), ctrl)
+    assert lin.state_matrix.shape == (6, 6)
+    assert np.all(np.isfinite(lin.eigenvalues))
+
+
+def test_nominal_damped_loop_is_hurwitz():
+    lin = linearize(MODEL, design_controlled_lagrangian(MODEL, DEFAULT_GAINS))
+    assert lin.max_real < 0
+    assert lin.max_real < -1e-3 * MODEL.omega1  # clearly damped, not marginal
+    assert np.all(np.abs(lin.eigenvalues.imag) > 0)  # a stable focus (Fig. 3)
+
+
+def test_undamped_loop_is_a_centre():
+    lin = linearize(MODEL, design_controlled_lagrangian(MODEL, DEFAULT_GAINS.replace(omegabar=0.0)))
+    ev = lin.eigenvalues
+    assert np.max(np.abs(ev.real)) <= 1e-9 * np.max(np.abs(ev))
+    assert np.min(np.abs(ev.imag)) > 0.1 * MODEL.omega1  # no zero eigenvalue: a genuine centre
+
+
+@settings(max_examples=25, deadline=None)
+@given(a1=st.floats(0.3, 4.0), a3=st.floats(0.3, 4.0), t=st.floats(-0.9, 0.9),
+       epsbar=st.floats(0.1, 10.0), omegabar=st.floats(0.05, 3.0))
+def test_valid_gains_give_hurwitz_nominal_loop_and_centre_without_damping(a1, a3, t, epsbar, omegabar):
+    g = Gains(abar=(a1, t * math.sqrt(RHO * a1 * a3), a3), epsbar=epsbar, omegabar=omegabar)
+    assume(check_gains(MODEL, g).valid)
+    lin = linearize(MODEL, design_controlled_lagrangian(MODEL, g))
+    assert lin.max_real < 0
+    lin0 = linearize(MODEL, design_controlled_lagrangian(MODEL, g.replace(omegabar=0.0)))
+    assert np.max(np.abs(lin0.eigenvalues.real)) <= 1e-9 * np.max(np.abs(lin0.eigenvalues))
+
+
+def test_violated_gains_give_unstable_linear_loop():
+    """A shaped energy that is not positive definite (a1 a3 < a2^2) gives exponential growth here."""
+    g = Gains(abar=(1.0, 2.5, 1.0), omegabar=0.2)
+    lin = linearize(MODEL, design_controlled_lagrangian(MODEL, g, check=False))
+    assert lin.max_real > 0

@@ -1,0 +1,175 @@
+"""Tests of the one-command reproduction of section 5 (reproduce.py): files, summary.json, claims."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from microbeam.closed_loop import linearize
+from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
+from microbeam.model import HubBeamModel
+from microbeam.plant import Plant
+from microbeam.reproduce import FIG4_LENGTH_ERRORS, envelope_rate, main_summary_lines, reproduce
+
+PNG = b"\x89PNG\r\n\x1a\n"
+PDF = b"%PDF-"
+NETCDF = (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02")
+
+
+@pytest.fixture(scope="module")
+def repro(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("reproduce")
+    summary = reproduce(out, progress=False)
+    return out, summary
+
+
+def claims_of(summary: dict, figure: str) -> list[dict]:
+    return [c for c in summary["claims"] if c["figure"] == figure]
+
+
+def find(summary: dict, figure: str, text: str) -> dict:
+    hits = [c for c in claims_of(summary, figure) if text in c["claim"]]
+    assert len(hits) == 1, (figure, text, [c["claim"] for c in summary["claims"]])
+    return hits[0]
+
+
+# ----------------------------------------------------------------------------------------
+# Files
+# ----------------------------------------------------------------------------------------
+
+
+def test_figures_and_datasets_exist_with_right_magic(repro):
+    out, summary = repro
+    for stem in ("figure2", "figure3", "figure4"):
+        assert (out / f"{stem}.png").read_bytes()[:8] == PNG
+        assert (out / f"{stem}.pdf").read_bytes()[:5] == PDF
+    for name in ["figure2.nc", "figure3.nc", *[f"figure4_{abs(d):.2f}.nc" for d in FIG4_LENGTH_ERRORS]]:
+        assert (out / name).read_bytes()[:8].startswith(NETCDF), name
+    for f in summary["files"]:
+        assert Path(f).is_file(), f
+        assert Path(f).stat().st_size > 1000
+    assert len(summary["files"]) == 6 + 2 + len(FIG4_LENGTH_ERRORS)
+    # nothing half-written left behind (atomic writes)
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_summary_json_structure(repro):
+    out, summary = repro
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk == json.loads(json.dumps(summary))
+    assert isinstance(on_disk["claims"], list) and len(on_disk["claims"]) >= 10
+    for c in on_disk["claims"]:
+        assert set(c) == {"figure", "claim", "quantity", "value", "holds"}
+        assert c["figure"] in {"2", "3", "4"}
+        assert isinstance(c["claim"], str) and c["claim"]
+        assert isinstance(c["quantity"], str) and c["quantity"]
+        assert isinstance(c["holds"], bool)
+    assert on_disk["all_hold"] == all(c["holds"] for c in on_disk["claims"])
+    assert on_disk["gains"] == DEFAULT_GAINS.to_dict()
+    assert on_disk["device"]["length"] == 500e-6
+    assert on_disk["theory"] == "paper"
+    assert on_disk["initial_condition"]["q_f_m"] == 1e-7
+    assert {c["figure"] for c in on_disk["claims"]} == {"2", "3", "4"}
+
+
+def test_datasets_on_disk_are_the_runs(repro):
+    out, _ = repro
+    with xr.open_dataset(out / "figure2.nc") as ds2:
+        assert json.loads(ds2.attrs["gains"])["omegabar"] == 0.0
+        assert ds2.attrs["status"] == "success"
+        assert float(ds2.q_f.isel(mode=0, time=0)) == 1e-7
+    with xr.open_dataset(out / "figure4_0.09.nc") as ds4:
+        assert json.loads(ds4.attrs["plant"])["perturbation"] == {"length": -0.09}
+        assert json.loads(ds4.attrs["gains"]) == DEFAULT_GAINS.to_dict()
+
+
+# ----------------------------------------------------------------------------------------
+# Claims
+# ----------------------------------------------------------------------------------------
+
+
+def test_critical_length_error_between_paper_bounds(repro):
+    _, summary = repro
+    c = find(summary, "4", "critical")
+    crit = c["value"]["critical"]
+    assert -0.08 < crit < -0.07
+    assert c["holds"] is True
+    # independent check: the linearised loop changes stability across the reported value
+    model = HubBeamModel.from_device()
+    ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS)
+    plant = Plant.from_model(model)
+    assert linearize(plant.perturbed("length", crit + 1e-3), ctrl).max_real < 0
+    assert linearize(plant.perturbed("length", crit - 1e-3), ctrl).max_real > 0
+
+
+def test_figure2_energy_is_constant(repro):
+    _, summary = repro
+    c = find(summary, "2", "energy")
+    assert c["holds"] is True
+    assert 0 <= c["value"] < 1e-6
+    assert find(summary, "2", "centre")["holds"] is True
+
+
+def test_figure3_energy_decays(repro):
+    out, summary = repro
+    c = find(summary, "3", "decays toward zero (Fig. 3c)")
+    assert c["value"] < 1e-3
+    assert c["holds"] is True
+    with xr.open_dataset(out / "figure3.nc") as ds3:
+        e = ds3.energy.values
+        assert e[-1] / e[0] == pytest.approx(c["value"], rel=1e-12)
+    assert find(summary, "3", "never increases")["holds"] is True
+    assert find(summary, "3", "stable focus")["value"]["real"] < 0
+
+
+@pytest.mark.parametrize(("dl", "grows"), [(-0.06, False), (-0.07, False), (-0.09, True)])
+def test_figure4_growth_rate_signs(repro, dl, grows):
+    out, summary = repro
+    c = find(summary, "4", f"l~ = {dl:+.2f}")
+    rate, lin = c["value"]["nonlinear"], c["value"]["linearised"]
+    assert (rate > 0) is grows
+    assert (lin > 0) is grows
+    assert c["holds"] is True
+    # the envelope rate of the nonlinear run is close to the linearised rate
+    assert rate == pytest.approx(lin, rel=0.1)
+    with xr.open_dataset(out / f"figure4_{abs(dl):.2f}.nc") as ds:
+        assert envelope_rate(ds, max_amplitude=0.9e-6) == pytest.approx(rate, rel=1e-9)
+
+
+def test_summary_lines(repro):
+    _, summary = repro
+    lines = main_summary_lines(summary)
+    assert len(lines) == len(summary["claims"])
+    for line, c in zip(lines, summary["claims"], strict=True):
+        assert line.startswith(f"Fig. {c['figure']}: ")
+        assert line.endswith("-> holds" if c["holds"] else "-> DOES NOT HOLD")
+
+
+# ----------------------------------------------------------------------------------------
+# envelope_rate
+# ----------------------------------------------------------------------------------------
+
+
+def synthetic(rate: float, omega: float = 1.1e5, t_end: float = 8e-3, n: int = 4001) -> xr.Dataset:
+    t = np.linspace(0.0, t_end, n)
+    q = 1e-7 * np.exp(rate * t) * np.sin(omega * t + 0.3)
+    return xr.Dataset({"q_f": (("time", "mode"), q[:, None])}, coords={"time": t, "mode": [1]})
+
+
+@pytest.mark.parametrize("rate", [-2000.0, -500.0, -100.0, 300.0])
+def test_envelope_rate_recovers_exponential_rate(rate):
+    assert envelope_rate(synthetic(rate)) == pytest.approx(rate, rel=0.02)
+
+
+def test_envelope_rate_with_amplitude_cap_on_growing_signal():
+    ds = synthetic(400.0)
+    assert float(np.abs(ds.q_f).max()) > 2e-6  # grows past the cap
+    assert envelope_rate(ds, max_amplitude=9e-7) == pytest.approx(400.0, rel=0.02)
+
+
+def test_envelope_rate_of_constant_amplitude_is_near_zero():
+    assert abs(envelope_rate(synthetic(0.0))) < 5.0  # 1/s, vs omega ~ 1e5 rad/s
