@@ -189,11 +189,6 @@ def test_simulate_writes_dataset_and_plot(capsys, tmp_path):
     assert 0 < d["energy_ratio"] < 1
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="io.atomic_path: tempfile.mkstemp creates 0600 files and os.replace keeps that mode, "
-    "so every output file is owner-only regardless of the umask",
-)
 def test_simulate_output_file_respects_umask(capsys, tmp_path):
     nc = tmp_path / "perm.nc"
     old = os.umask(0o022)

@@ -289,15 +289,11 @@ def test_bound_is_validated_for_the_compiled_engine():
         simulate(PLANT, CL, initial_state(PLANT), 1e-4, bound=-1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="simulate.py: bound is validated only inside integrate_dopri5; "
-                   "the scipy-* runners accept bound <= 0 and return status 'success'")
 def test_bound_is_validated_for_scipy_methods():
     with pytest.raises(ParameterError, match="bound"):
         simulate(PLANT, CL, initial_state(PLANT), 1e-4, method="scipy-DOP853", bound=-1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="simulate.py _scipy: the terminal event bound - max|y| only fires "
-                   "on a sign change, so a state that is above the bound from the start is 'success'")
 def test_scipy_reports_divergence_like_dopri5_when_state_exceeds_bound():
     x0 = initial_state(PLANT, q_f=1e-7)  # 0.033 in units of h
     kw = {"n_save": 11, "bound": 1e-3}

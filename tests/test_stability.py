@@ -143,17 +143,7 @@ def ureg():
     return pint.UnitRegistry()
 
 
-_UNIT_BUG = pytest.mark.xfail(
-    strict=True,
-    reason="stability.py _raw_conditions: eq22 unit should be N^2 kg^2 m^2 / rad^2, "
-    "eq23 unit N^2 kg / rad^2",
-)
-
-
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(n, marks=_UNIT_BUG) if n in ("eq22", "eq23") else n for n in NAMES],
-)
+@pytest.mark.parametrize("name", NAMES)
 def test_condition_units_are_dimensionally_right(name, ureg):
     """The unit printed next to each value is the unit of its expression (checked with pint)."""
     u = ureg

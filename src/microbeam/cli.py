@@ -1,7 +1,8 @@
 """The ``microbeam`` command line (thin: it parses, calls the library and prints).
 
 Exit status: 0 success, 2 bad flags or input (one line on stderr, no
-traceback), 3 controller gains that violate eq. (26).
+traceback), 3 controller gains that violate eq. (26), 4 a simulation that
+did not reach its horizon (diverged or out of steps).
 """
 
 from __future__ import annotations

@@ -60,6 +60,15 @@ class Controller(Protocol):
             Design coordinates and velocities.
         """
 
+    def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple:  # pragma: no cover
+        """Gradient of :meth:`energy` with respect to ``(q, qdot)``.
+
+        Parameters
+        ----------
+        q, qdot : array_like
+            Design coordinates and velocities.
+        """
+
     def describe(self) -> dict:  # pragma: no cover
         """JSON-friendly description."""
 

@@ -9,7 +9,7 @@ integrators work on
 * energy in units of ``E0 = rho A L omega_1^2 h^2`` and torque in ``E0 L / h``,
 
 so that the nondimensional mass and stiffness matrices are O(1) (for Table 1:
-M~ = [[1, 0.569], [0.569, 0.58]], K~_11 = 1). Tolerances of the integrators
+M~ = [[1, 0.569], [0.569, 1.325]], K~_11 = 1). Tolerances of the integrators
 are stated in these units.
 """
 

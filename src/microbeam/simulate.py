@@ -37,6 +37,7 @@ class _Run:
     n_accepted: int
     n_rejected: int
     n_fev: int
+    t_stop: float  # nondimensional time at which the integrator stopped
 
 
 def _poly(sysnd: NondimSystem) -> PolySystem:
@@ -48,7 +49,8 @@ def _run_compiled(sysnd, y0, s_end, s_save, rtol, atol, bound, max_steps) -> _Ru
     r = integrate_dopri5(_poly(sysnd), y0, s_end, s_save, rtol=rtol, atol=atol,
                          bound=bound, max_steps=max_steps)
     return _Run(t=r.t_save[: r.n_valid], y=r.y_save[: r.n_valid], status=Status(r.status),
-                message=r.message, n_accepted=r.n_accepted, n_rejected=r.n_rejected, n_fev=r.n_fev)
+                message=r.message, n_accepted=r.n_accepted, n_rejected=r.n_rejected, n_fev=r.n_fev,
+                t_stop=float(r.t_final))
 
 
 def _scipy(method: str) -> Callable:
@@ -64,9 +66,13 @@ def _scipy(method: str) -> Callable:
         sol = solve_ivp(poly.rhs_np, (0.0, s_end), y0, method=method, t_eval=s_save,
                         rtol=rtol, atol=atol, events=blowup)
         y = sol.y.T
-        if sol.status == 1 or not np.all(np.isfinite(y)):
-            ok = np.all(np.isfinite(y), axis=1)
-            y, t = y[ok], sol.t[ok]
+        inside = np.all(np.isfinite(y), axis=1) & (np.abs(y).max(axis=1) <= bound)
+        if sol.status == 1 or not np.all(inside) or np.abs(y0).max() > bound:
+            # keep the samples up to the first one outside the bound (that one included, like dopri5)
+            first_out = int(np.argmin(inside)) if not np.all(inside) else y.shape[0] - 1
+            keep = np.arange(y.shape[0]) <= first_out
+            keep &= np.all(np.isfinite(y), axis=1)
+            y, t = y[keep], sol.t[keep]
             status = Status.DIVERGED
             msg = (f"The state left the bound |y| <= {bound:g} (nondimensional) at s = "
                    f"{sol.t_events[0][0] if sol.t_events and len(sol.t_events[0]) else t[-1]:.6g}; "
@@ -75,8 +81,9 @@ def _scipy(method: str) -> Callable:
             t, status, msg = sol.t, Status.SUCCESS, "The integration reached t_end."
         else:
             t, status, msg = sol.t, Status.STEP_UNDERFLOW, f"solve_ivp failed: {sol.message}"
+        t_stop = float(sol.t_events[0][0]) if sol.status == 1 else float(t[-1] if t.size else 0.0)
         return _Run(t=t, y=y, status=status, message=msg, n_accepted=-1,
-                    n_rejected=-1, n_fev=int(sol.nfev))
+                    n_rejected=-1, n_fev=int(sol.nfev), t_stop=t_stop)
 
     return run
 
@@ -126,7 +133,8 @@ def initial_state(plant: Plant, q_f: float = 1e-7, q_theta: float = 0.0) -> np.n
     return x
 
 
-def _validate(x0, n_state: int, t_end: float, rtol: float, atol: float, n_save: int, method: str):
+def _validate(x0, n_state: int, t_end: float, rtol: float, atol: float, n_save: int, method: str,
+              bound: float):
     if method not in METHODS:
         raise ParameterError(f"Unknown method {method!r}; valid methods are {', '.join(METHODS)}.")
     x0 = np.asarray(x0, dtype=float)
@@ -145,6 +153,10 @@ def _validate(x0, n_state: int, t_end: float, rtol: float, atol: float, n_save: 
         raise ParameterError(f"atol = {atol!r} must be finite and > 0 (nondimensional units).")
     if isinstance(n_save, bool) or not isinstance(n_save, int | np.integer) or n_save < 2:
         raise ParameterError(f"n_save = {n_save!r} must be an integer >= 2.")
+    if not bound > 0:
+        raise ParameterError(
+            f"bound = {bound!r} must be > 0: it is the divergence bound on the nondimensional state."
+        )
     return x0
 
 
@@ -158,7 +170,7 @@ def simulate(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     n_save: int = 2001,
-    bound: float = 1e6,
+    bound: float = 1e3,
     max_steps: int = 5_000_000,
 ) -> xr.Dataset:
     """Simulate the nonlinear closed loop of ``plant`` under ``controller``.
@@ -181,9 +193,11 @@ def simulate(
     n_save : int
         Number of equally spaced output times in [0, t_end].
     bound : float
-        Divergence bound on the nondimensional state (status ``"diverged"``).
+        Divergence bound on the nondimensional state (status ``"diverged"``); the
+        default 1e3 is a deflection of 1000 thicknesses (6 beam lengths for Table 1),
+        far outside the model's validity, so growth is reported quickly.
     max_steps : int
-        Step budget of the compiled engine.
+        Step budget of the compiled engine (the scipy methods have none).
 
     Returns
     -------
@@ -194,13 +208,14 @@ def simulate(
         chain rule along the computed states), ``tip_deflection`` [m]; for the
         CL also ``energy_rate_predicted`` = ``-omega (W-hat^T qdot)^2`` (eq. 16).
         Attributes record the plant, controller (normalised and SI gains),
-        solver, tolerances, status, message and package version. A diverged
-        run keeps the samples it reached (no NaN).
+        solver, tolerances, status, message and package version; ``t_final_s`` is
+        the last saved sample, ``t_stop_s`` the time the integrator stopped. A
+        diverged run keeps the samples it reached (no NaN).
     """
     p = as_plant(plant)
     model = p.model
     n = model.n_dof
-    x0 = _validate(x0, 2 * n, float(t_end), float(rtol), float(atol), n_save, method)
+    x0 = _validate(x0, 2 * n, float(t_end), float(rtol), float(atol), n_save, method, float(bound))
     law = controller.feedback_law(p.n_modes)
     sysnd = nondim_system(p, law)
     sc = sysnd.scales
@@ -250,6 +265,7 @@ def simulate(
         "time_scale_s": sc.time,
         "t_end_s": float(t_end),
         "t_final_s": float(time[-1]) if time.size else 0.0,
+        "t_stop_s": run.t_stop * sc.time,
         "status": _STATUS_NAMES[run.status],
         "message": run.message,
         "n_accepted": run.n_accepted,

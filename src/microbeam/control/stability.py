@@ -91,10 +91,10 @@ def _raw_conditions(model: HubBeamModel, gains: Gains) -> list[tuple]:
         v24 = k1 / D + eps * cn**2 / D**2
         v25 = eps * k1 / D
     return [
-        ("eq22", "(22)", "eps K1 / ((a1 m11 + a2 m12)(a1 a3 - a2^2)) > 0", v22, "N^2 kg^2 / rad^2",
+        ("eq22", "(22)", "eps K1 / ((a1 m11 + a2 m12)(a1 a3 - a2^2)) > 0", v22, "N^2 kg^2 m^2 / rad^2",
          "make eps, D and a1 a3 - a2^2 positive"),
         ("eq23", "(23)", "eps K1 a3 / ((a1 m11 + a2 m12)(a1 a3 - a2^2)) > 0", v23,
-         "N^2 kg / (m^2 rad^2)", "make eps, a3, D and a1 a3 - a2^2 positive"),
+         "N^2 kg / rad^2", "make eps, a3, D and a1 a3 - a2^2 positive"),
         ("eq24", "(24)", "K1 / (a1 m11 + a2 m12) + eps (a2 m11 + a3 m12)^2 / (a1 m11 + a2 m12)^2 > 0",
          v24, "N/m", "increase abar1 (D > 0) or epsbar"),
         ("eq25", "(25)", "eps K1 / (a1 m11 + a2 m12) > 0", v25, "N^2 / rad^2",
