@@ -13,8 +13,11 @@ that need it).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 from typing import Any
+
+import numpy as np
 
 from microbeam.errors import ParameterError
 
@@ -99,7 +102,7 @@ class Device:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
                 raise ParameterError(
                     f"Device.{f.name} = {value!r} is not a real number; "
                     f"give it as a float in {_UNITS[f.name]}."

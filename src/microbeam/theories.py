@@ -16,8 +16,9 @@ d in N or N m^2):
     d1122 = d1113 = EA l^2 / 4. Note that for any w with w'(0) = 0 and
     w''(L) = 0 (every clamped-free mode) ``int w'^3 w''' = -3 int w'^2 w''^2``, so the
     l^2 part of the quartic energy is *negative* (softening); and
-    ``int w'' w''''`` carries the boundary term ``-w''(0) w'''(0)``, so c24 can make
-    the linear stiffness of the higher modes indefinite when l is large.
+    ``int w'' w'''' = -int w'''^2 - w''(0) w'''(0)``: the negative ``-int w'''^2`` part
+    makes the linear stiffness indefinite once l/L exceeds about ``1/(beta_N L)`` (the
+    boundary term is positive for each mode and keeps N = 1 definite); see docs/model.md.
 ``classical``
     l = 0: c22 = EI, d1111 = EA/8 (von Karman mid-plane stretching).
 ``couple-stress``
