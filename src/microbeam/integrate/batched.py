@@ -186,7 +186,18 @@ class BatchedPolySystem:
         return self.batch_size
 
     def lane(self, i: int) -> PolySystem:
-        """The :class:`PolySystem` of lane ``i`` (``tip`` is dropped)."""
+        """The :class:`PolySystem` of lane ``i`` (``tip`` is dropped).
+
+        Parameters
+        ----------
+        i : int
+            Lane index.
+
+        Returns
+        -------
+        PolySystem
+            That lane's closed loop.
+        """
         return PolySystem(*(getattr(self, f)[i] for f in _FIELDS[:8]), float(self.kc[i]), float(self.tau0[i]))
 
     @classmethod
@@ -302,7 +313,18 @@ class BatchSummary:
         return {s: int(np.count_nonzero(self.status == s)) for s in Status}
 
     def message(self, i: int) -> str:
-        """The sentence of :class:`~microbeam.integrate.dopri5.EngineResult` for lane ``i``."""
+        """The sentence of :class:`~microbeam.integrate.dopri5.EngineResult` for lane ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Lane index.
+
+        Returns
+        -------
+        str
+            What happened in that lane and what to do about it.
+        """
         return status_message(
             Status(int(self.status[i])),
             float(self.t_final[i]),

@@ -274,7 +274,18 @@ class PolySystem:
         return np.concatenate([v, self.Minv @ (self.b * tau - self.K @ q - cubic)])
 
     def torque_np(self, Y: ArrayLike) -> np.ndarray | float:
-        """Torque of one state or of a stack of states; see :func:`torque_np`."""
+        """Torque of one state or of a stack of states; see :func:`torque_np`.
+
+        Parameters
+        ----------
+        Y : array_like, shape (m, 2n) or (2n,)
+            States ``[q, v]`` (nondimensional).
+
+        Returns
+        -------
+        ndarray or float
+            The nondimensional torque.
+        """
         return torque_np(Y, self)
 
 
