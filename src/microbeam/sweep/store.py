@@ -1,0 +1,476 @@
+"""Resumable Zarr store of a sweep, written chunk by chunk, each chunk committed atomically.
+
+Layout (Zarr format 3, one group; ``xarray.open_zarr(path)`` opens it)::
+
+    results.zarr/
+      zarr.json              group attributes (spec, spec hash, ...) + consolidated metadata
+      sample/                coordinate 0 .. n_samples - 1
+      abar1/ ... q_theta0/   inputs of every sample (dimension ``sample``), written at creation;
+                             xarray shows them as coordinates of the outputs
+      status/ ... x_final/   outputs (dimension ``sample``, plus ``state`` / ``coarse``)
+      chunk_start/           first sample of each chunk (dimension ``chunk``)
+      chunk_seconds/         compute time of each committed chunk [s]
+      chunk_commits/         completion record: 0 = pending, 1 = committed
+
+Every array is chunked along ``sample`` with the sweep's ``chunk_size``, so a sweep
+chunk owns exactly one Zarr chunk (one file) of every output array, and
+``chunk_commits`` has one file per sweep chunk. Zarr's local store writes each file
+to a temporary name and renames it (``os.replace``), so every file is either absent or
+complete. Committing chunk ``i`` is:
+
+1. write chunk ``i`` of every output array (any order; a crash here leaves chunk ``i``
+   pending and its partial outputs are overwritten when it is recomputed);
+2. write ``chunk_seconds[i]``;
+3. write ``chunk_commits[i] = 1`` -- the commit point: one atomic rename.
+
+Hence a sweep killed at any moment loses at most the chunks in flight; ``--resume``
+recomputes exactly the chunks whose ``chunk_commits`` is 0 and never rewrites a
+committed one (its files keep their modification times), and a finished store holds
+every sample exactly once (``evaluated_index == sample``).
+
+The store itself is created in a temporary directory beside the final path and renamed
+onto it once its metadata and inputs are complete, so a half-created store never
+appears under the final name. While a sweep writes, it holds an exclusive ``flock`` on
+the store directory (released by the kernel if the process dies), so two sweeps cannot
+write to the same store at once. The guarantees are against process death (SIGKILL,
+out-of-memory, Ctrl-C); they assume a local POSIX file system (rename atomic, flock
+honoured), not power loss.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import shutil
+import tempfile
+import time
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zarr
+
+from microbeam import __version__
+from microbeam.errors import ConfigError, StoreMismatchError
+from microbeam.sweep.evaluate import ChunkResult, output_variables, state_labels
+from microbeam.sweep.spec import SweepSpec, spec_from_canonical
+
+__all__ = ["STORE_FORMAT", "SweepStore", "open_store"]
+
+#: Version tag of the store layout.
+STORE_FORMAT = "microbeam-sweep-store/1"
+_INPUT_BLOCK = 100_000  # samples per block when writing the inputs at creation
+
+
+def _consolidate(path: Path) -> None:
+    """Write consolidated metadata (the Zarr-3 extension xarray reads without listing)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Consolidated metadata", category=UserWarning)
+        zarr.consolidate_metadata(str(path))
+
+
+def _input_attrs(spec: SweepSpec, name: str) -> dict[str, Any]:
+    d = spec.dimension(name)
+    if name.startswith("d_"):
+        long = f"relative change of {d.parameter} (p = p0 (1 + delta)), target {d.target}"
+    elif name == "q_f0":
+        long = "initial first modal coordinate q_1"
+    elif name == "q_theta0":
+        long = "initial hub angle q_theta"
+    else:
+        long = f"normalised gain {name} (DESIGN.md)"
+    return {"units": d.unit, "long_name": long, "role": "input"}
+
+
+class SweepStore:
+    """A sweep's Zarr store (see the module docstring).
+
+    Use :meth:`create`, :meth:`open` or :func:`open_store`; do not call the constructor.
+
+    Attributes
+    ----------
+    path : Path
+        The store directory.
+    spec : SweepSpec
+        The spec the store was created for.
+    """
+
+    def __init__(self, path: Path, spec: SweepSpec) -> None:
+        self.path = Path(path)
+        self.spec = spec
+        self._group = zarr.open_group(str(self.path), mode="r+")
+
+    # ---------------------------------------------------------------------------------------
+    @classmethod
+    def create(cls, path: str | os.PathLike, spec: SweepSpec) -> SweepStore:
+        """Create a new store for ``spec`` at ``path`` (which must not exist).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            Store directory to create.
+        spec : SweepSpec
+            The sweep.
+
+        Returns
+        -------
+        SweepStore
+            The new store, with every input written and every chunk pending.
+
+        Raises
+        ------
+        ConfigError
+            If ``path`` exists.
+        """
+        dest = Path(path)
+        if dest.exists():
+            raise ConfigError(
+                f"store {str(dest)!r} already exists; pass --resume to continue the sweep stored there, "
+                f"or choose a new --store path."
+            )
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".creating", dir=dest.parent))
+        try:
+            _initialise(tmp, spec)
+            try:
+                os.rename(tmp, dest)  # atomic; fails if dest appeared meanwhile
+            except OSError:
+                raise ConfigError(
+                    f"store {str(dest)!r} appeared while this sweep was creating it; pass --resume "
+                    f"or choose a new --store path."
+                ) from None
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+        return cls(dest, spec)
+
+    @classmethod
+    def open(cls, path: str | os.PathLike, spec: SweepSpec | None = None) -> SweepStore:
+        """Open an existing store, checking that it was written for ``spec``.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            Store directory.
+        spec : SweepSpec, optional
+            The spec to resume; it must have the stored spec hash. ``None`` uses the
+            stored spec.
+
+        Returns
+        -------
+        SweepStore
+            The store.
+
+        Raises
+        ------
+        ConfigError
+            If ``path`` is not a microbeam sweep store.
+        StoreMismatchError
+            If ``spec`` differs from the stored spec.
+        """
+        p = Path(path)
+        attrs = _read_attrs(p)
+        stored = json.loads(attrs["spec_json"])
+        if spec is None:
+            spec = spec_from_canonical(stored, source=str(p), text=attrs.get("spec_text", ""))
+        if spec.hash != attrs["spec_hash"]:
+            diff = _diff(stored, spec.to_dict())
+            raise StoreMismatchError(
+                f"store {str(p)!r} holds the sweep with spec hash {attrs['spec_hash'][:12]} but the "
+                f"given spec has hash {spec.hash[:12]} (they differ in {', '.join(diff) or 'formatting'}); "
+                f"resume with the spec the store was created with, or choose a new --store path."
+            )
+        return cls(p, spec)
+
+    # ---------------------------------------------------------------------------------------
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """The group attributes."""
+        return dict(self._group.attrs)
+
+    def chunk_commits(self) -> np.ndarray:
+        """``(n_chunks,)`` commit record: 0 for a pending chunk, 1 for a committed one."""
+        return np.asarray(self._group["chunk_commits"][:])
+
+    def done_chunks(self) -> np.ndarray:
+        """``(n_chunks,)`` boolean mask of the committed chunks."""
+        return self.chunk_commits() > 0
+
+    def pending_chunks(self) -> list[int]:
+        """Indices of the chunks not committed yet, ascending."""
+        return [int(i) for i in np.flatnonzero(~self.done_chunks())]
+
+    @property
+    def complete(self) -> bool:
+        """Whether every chunk is committed."""
+        return bool(np.all(self.done_chunks()))
+
+    def write_chunk(self, result: ChunkResult) -> None:
+        """Write one chunk's outputs and commit it (the commit is one atomic rename).
+
+        Parameters
+        ----------
+        result : ChunkResult
+            Outputs of :func:`~microbeam.sweep.evaluate.evaluate_chunk`.
+
+        Raises
+        ------
+        StoreMismatchError
+            If the result does not fit the store (wrong chunk bounds or variables).
+        """
+        i = result.chunk
+        start, stop = self.spec.chunk_bounds(i)
+        expected = set(output_variables(self.spec))
+        if (result.start, result.stop) != (start, stop) or set(result.outputs) != expected:
+            raise StoreMismatchError(
+                f"chunk result {i} covers samples [{result.start}, {result.stop}) with variables "
+                f"{sorted(result.outputs)}, but the store expects [{start}, {stop}) with "
+                f"{sorted(expected)}; evaluate it with the store's spec."
+            )
+        if int(self._group["chunk_commits"][i]) > 0:
+            raise StoreMismatchError(
+                f"chunk {i} of store {str(self.path)!r} is already committed; a committed chunk is "
+                f"never rewritten (resume computes only pending chunks)."
+            )
+        for name, values in result.outputs.items():
+            self._group[name][start:stop] = values
+        self._group["chunk_seconds"][i] = result.seconds
+        self._group["chunk_commits"][i] = 1  # commit point
+
+    def finalize(self) -> None:
+        """Mark a complete store as complete in its attributes (and re-consolidate metadata)."""
+        if not self.complete:
+            return
+        if not self._group.attrs.get("complete", False):
+            self._group.attrs.update({"complete": True, "completed_at": time.time()})
+            _consolidate(self.path)
+            self._group = zarr.open_group(str(self.path), mode="r+")
+
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[None]:
+        """Hold an exclusive ``flock`` on the store directory (one writer at a time).
+
+        Temporary files left by a killed writer are deleted once the lock is held.
+
+        Raises
+        ------
+        ConfigError
+            If another process holds it.
+        """
+        fd = os.open(self.path, os.O_RDONLY)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise ConfigError(
+                    f"store {str(self.path)!r} is being written by another sweep process; wait for it "
+                    f"to finish (or stop it) before resuming, or choose a new --store path."
+                ) from None
+            self._remove_partials()
+            yield
+        finally:
+            os.close(fd)
+
+    def _remove_partials(self) -> None:
+        """Delete temporary files a killed writer left (Zarr writes ``<key>.<uuid>.partial``)."""
+        for f in self.path.rglob("*.partial"):
+            with contextlib.suppress(OSError):
+                f.unlink()
+
+    def dataset(self) -> Any:
+        """The store as an :class:`xarray.Dataset` (``xarray.open_zarr``)."""
+        import xarray as xr
+
+        return xr.open_zarr(str(self.path))
+
+
+def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool) -> tuple[SweepStore, bool]:
+    """Create the store, or open it to resume.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Store directory.
+    spec : SweepSpec
+        The sweep.
+    resume : bool
+        Continue an existing store (required when ``path`` exists; without a store at
+        ``path`` a new one is created).
+
+    Returns
+    -------
+    tuple of (SweepStore, bool)
+        The store and whether it was created now.
+
+    Raises
+    ------
+    ConfigError
+        If ``path`` exists and ``resume`` is false, or is not a sweep store.
+    StoreMismatchError
+        If the existing store was written for another spec.
+    """
+    p = Path(path)
+    if p.exists():
+        if not resume:
+            _read_attrs(p)  # a non-store path gets its own message
+            raise ConfigError(
+                f"store {str(p)!r} already exists; pass --resume to continue the sweep stored there, "
+                f"or choose a new --store path."
+            )
+        return SweepStore.open(p, spec), False
+    return SweepStore.create(p, spec), True
+
+
+# ------------------------------------------------------------------------------------------
+# helpers
+# ------------------------------------------------------------------------------------------
+
+
+def _read_attrs(p: Path) -> dict[str, Any]:
+    meta = p / "zarr.json"
+    not_store = (
+        f"{str(p)!r} exists but is not a microbeam sweep store; choose a new --store path "
+        f"(or remove it if it is a leftover)."
+    )
+    if not p.is_dir() or not meta.is_file():
+        raise ConfigError(not_store)
+    try:
+        attrs = json.loads(meta.read_text(encoding="utf-8")).get("attributes", {})
+    except (OSError, ValueError):
+        raise ConfigError(not_store) from None
+    if attrs.get("format") != STORE_FORMAT or "spec_hash" not in attrs or "spec_json" not in attrs:
+        raise ConfigError(not_store)
+    return attrs
+
+
+def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted keys at which two canonical specs differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out: list[str] = []
+        for k in sorted(set(a) | set(b)):
+            out += _diff(a.get(k), b.get(k), f"{prefix}{k}.")
+        return out
+    return [] if a == b else [prefix.rstrip(".")]
+
+
+def _initialise(path: Path, spec: SweepSpec) -> None:
+    """Write metadata, coordinates and inputs of a new store into ``path``."""
+    n, cs, nc = spec.n_samples, spec.chunk_size, spec.n_chunks
+    attrs = {
+        "format": STORE_FORMAT,
+        "title": "microbeam sweep",
+        "microbeam_version": __version__,
+        "spec_hash": spec.hash,
+        "spec_json": spec.canonical_json(),
+        "spec_text": spec.text,
+        "spec_source": spec.source,
+        "n_samples": n,
+        "chunk_size": cs,
+        "n_chunks": nc,
+        "state_labels": state_labels(spec.n_modes),
+        "status_codes": {
+            "-2": "not computed",
+            "-1": "skipped: gains violate eq. (26)",
+            "0": "success",
+            "1": "diverged",
+            "2": "max_steps",
+            "3": "step_underflow",
+            "4": "nonfinite",
+        },
+        "tolerance_units": "nondimensional (time 1/omega_1, deflection h, angle h/L)",
+        "created_at": time.time(),
+        "complete": False,
+    }
+    root = zarr.open_group(str(path), mode="w", zarr_format=3, attributes=attrs)
+
+    def arr(
+        name: str,
+        dtype: str,
+        fill: Any,
+        dims: tuple[str, ...],
+        shape: tuple[int, ...],
+        chunks: tuple[int, ...],
+        attributes: dict[str, Any],
+        compress: bool = True,
+    ) -> zarr.Array:
+        kw = {} if compress else {"compressors": None}
+        return root.create_array(
+            name,
+            shape=shape,
+            chunks=chunks,
+            dtype=dtype,
+            fill_value=fill,
+            dimension_names=list(dims),
+            attributes=attributes,
+            **kw,
+        )
+
+    sample = arr("sample", "int64", -1, ("sample",), (n,), (cs,), {"long_name": "sample index"})
+    inputs = {
+        d.name: arr(d.name, "float64", np.nan, ("sample",), (n,), (cs,), _input_attrs(spec, d.name))
+        for d in spec.dimensions
+    }
+    # CF "coordinates": xarray shows every input as a coordinate of every output
+    coords = " ".join(d.name for d in spec.dimensions)
+    for name, v in output_variables(spec).items():
+        arr(
+            name,
+            v["dtype"],
+            v["fill"],
+            ("sample", *v["dims"]),
+            (n, *v["shape"]),
+            (cs, *v["shape"]),
+            {"units": v["units"], "long_name": v["long_name"], "role": "output", "coordinates": coords},
+        )
+    if spec.coarse_points:
+        cf = arr(
+            "coarse_fraction",
+            "float64",
+            np.nan,
+            ("coarse",),
+            (spec.coarse_points,),
+            (spec.coarse_points,),
+            {"units": "1", "long_name": "time / t_end of the coarse states"},
+        )
+        cf[:] = np.linspace(0.0, 1.0, spec.coarse_points)
+    starts = arr(
+        "chunk_start",
+        "int64",
+        -1,
+        ("chunk",),
+        (nc,),
+        (max(nc, 1),),
+        {"long_name": "first sample of the chunk"},
+    )
+    starts[:] = np.arange(nc, dtype=np.int64) * cs
+    arr(
+        "chunk_seconds",
+        "float64",
+        np.nan,
+        ("chunk",),
+        (nc,),
+        (1,),
+        {"units": "s", "long_name": "compute time of the committed chunk"},
+        compress=False,
+    )
+    arr(
+        "chunk_commits",
+        "int8",
+        0,
+        ("chunk",),
+        (nc,),
+        (1,),
+        {"long_name": "completion record: 1 = chunk committed (written last, atomically)"},
+        compress=False,
+    )
+    block = max(cs, (_INPUT_BLOCK // cs) * cs)
+    for lo in range(0, n, block):
+        hi = min(lo + block, n)
+        sample[lo:hi] = np.arange(lo, hi, dtype=np.int64)
+        for name, values in spec.inputs(lo, hi).items():
+            inputs[name][lo:hi] = values
+    _consolidate(path)
