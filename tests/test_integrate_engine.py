@@ -212,7 +212,7 @@ def reference_dopri5(
             n_acc += 1
             if last:
                 return y, n_acc, n_rej
-            fac = 10.0 if err == 0 else min(10.0, max(0.2, 0.9 * err**-0.14 * err_prev**0.08))
+            fac = 10.0 if err == 0 else min(10.0, max(0.2, 0.9 * err**-0.17 * err_prev**0.04))
             h *= min(1.0, fac) if rejected else fac
             err_prev, rejected = max(err, 1e-4), False
         else:
@@ -240,13 +240,13 @@ def test_step_sequence_matches_reference_controller(
 def test_pi_controller_factors() -> None:
     from microbeam.integrate.dopri5 import ALPHA, BETA, _accept_factor, _reject_factor
 
-    assert np.isclose(ALPHA, 0.7 / 5) and np.isclose(BETA, 0.4 / 5)
-    assert _accept_factor(0.5, 0.3, False) == pytest.approx(0.9 * 0.5**-0.14 * 0.3**0.08)
+    assert np.isclose(ALPHA, 0.2 - 0.75 * BETA) and np.isclose(BETA, 0.04)
+    assert _accept_factor(0.5, 0.3, False) == pytest.approx(0.9 * 0.5**-0.17 * 0.3**0.04)
     assert _accept_factor(1e-12, 1e-4, False) == 10.0  # clipped above
     assert _accept_factor(0.0, 1e-4, False) == 10.0
     assert _accept_factor(1e-8, 1e-4, False) > 1.0
     assert _accept_factor(1e-8, 1e-4, True) == 1.0  # no increase right after a rejection
-    assert _accept_factor(0.99, 1e-4, True) == pytest.approx(0.9 * 0.99**-0.14 * 1e-4**0.08)
+    assert _accept_factor(0.99, 1e-4, True) == pytest.approx(0.9 * 0.99**-0.17 * 1e-4**0.04)
     assert _reject_factor(2.0) == pytest.approx(0.9 * 2.0**-0.2)
     assert _reject_factor(1e9) == 0.2  # clipped below
 

@@ -5,7 +5,7 @@ error norm and automatic initial step), with two differences in the step-size co
 
 * a PI controller (Gustafsson; Hairer & Wanner, Sec. IV.2) replaces the I controller
   after accepted steps: ``factor = SAFETY * err**(-ALPHA) * err_prev**BETA`` with
-  ``ALPHA = 0.7/5``, ``BETA = 0.4/5``, ``err_prev`` the norm of the last accepted step
+  ``ALPHA = 0.17``, ``BETA = 0.04`` (Hairer and Wanner's DOPRI5 code), ``err_prev`` the norm of the last accepted step
   (floored at ``1e-4``, and ``1e-4`` before the first step, as in Hairer's DOPRI5),
   clipped to ``[MIN_FACTOR, MAX_FACTOR] = [0.2, 10]`` and to ``<= 1`` right after a
   rejection; after a rejection ``factor = max(MIN_FACTOR, SAFETY * err**(-1/5))``;
@@ -49,10 +49,10 @@ SAFETY = 0.9
 MIN_FACTOR = 0.2
 #: Largest step-size factor of one control action.
 MAX_FACTOR = 10.0
-#: Exponent of the current error in the PI controller (``0.7 / (ERROR_ORDER + 1)``).
-ALPHA = 0.7 / 5.0
-#: Exponent of the previous error in the PI controller (``0.4 / (ERROR_ORDER + 1)``).
-BETA = 0.4 / 5.0
+#: Exponent of the current error in the PI controller (Hairer's DOPRI5: ``0.2 - 0.75 BETA``).
+ALPHA = 0.17
+#: Exponent of the previous error in the PI controller (Hairer's DOPRI5 default, 0.04).
+BETA = 0.04
 #: Floor of the remembered error norm (and its value before the first step).
 ERR_PREV_FLOOR = 1e-4
 #: Relative step size below which the integration stops with STEP_UNDERFLOW.
