@@ -330,3 +330,14 @@ def test_reproduce_command_json(capsys, tmp_path, fake_reproduce):
     assert code == 0
     assert json.loads(out) == FAKE_SUMMARY
     assert fake_reproduce[0]["progress"] is False
+
+
+def test_python_dash_m_runs_every_command():
+    import subprocess
+    import sys
+
+    for argv in (["-m", "microbeam", "--help"], ["-m", "microbeam.cli", "--help"]):
+        out = subprocess.run([sys.executable, *argv], capture_output=True, text=True, check=True).stdout
+        for command in ("model", "design", "simulate", "reproduce", "robustness", "montecarlo",
+                        "spillover", "sweep"):
+            assert command in out, (argv, command)

@@ -314,3 +314,32 @@ def test_batched_system_validation() -> None:
     one = BatchedPolySystem(*p, np.ones(2))
     assert one.batch_size == 1 and len(one) == 1 and one.n_states == 4
     assert not one.Minv.flags.writeable
+
+
+def test_one_shared_system_runs_as_many_lanes_as_y0_has() -> None:
+    from microbeam.integrate import BatchedPolySystem, integrate_batch, integrate_dopri5
+
+    rng = np.random.default_rng(5)
+    single = _shared_test_system()
+    shared = BatchedPolySystem(*single.params(), tip=np.array([1.0, 0.0]))
+    assert shared.batch_size == 1
+    y0 = rng.normal(scale=0.2, size=(7, 4))
+    out = integrate_batch(shared, y0, 5.0, rtol=1e-9, atol=1e-11, chunk=3)
+    assert out.y_final.shape == (7, 4)
+    for i in range(7):
+        ref = integrate_dopri5(single, y0[i], 5.0, rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(out.y_final[i], ref.y_final, rtol=1e-12, atol=1e-14)
+    out_t = integrate_batch(shared, y0[0], np.array([1.0, 2.0, 3.0]), rtol=1e-9, atol=1e-11)
+    assert out_t.t_final.tolist() == [1.0, 2.0, 3.0]
+
+
+def _shared_test_system():
+    from microbeam.integrate import PolySystem
+
+    C = np.zeros((2, 2, 2, 2))
+    C[0, 0, 0, 0] = 0.3
+    return PolySystem(
+        Minv=np.array([[1.2, -0.4], [-0.4, 0.9]]), K=np.diag([1.0, 0.0]), C=C, b=np.array([0.0, 1.0]),
+        kq=np.array([-0.5, -1.0]), kv=np.array([-0.1, -0.4]), qref=np.zeros(2),
+        cm=np.array([1.0, 0.0]), kc=0.05, tau0=0.0,
+    )

@@ -230,8 +230,9 @@ def main(argv: list[str] | None = None) -> int:
 
     for module in ("cli_more", "cli_robustness", "cli_sweep"):  # register the other commands
         importlib.import_module(f"microbeam.{module}")
-
-    cmd = typer.main.get_command(app)
+    # the commands register on microbeam.cli.app, which is not this module's app when this
+    # file runs as __main__ (python -m microbeam.cli): always use the package's one
+    cmd = typer.main.get_command(importlib.import_module("microbeam.cli").app)
     args = sys.argv[1:] if argv is None else argv
     try:
         cmd.main(args=args, prog_name="microbeam", standalone_mode=False)

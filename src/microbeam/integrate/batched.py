@@ -901,6 +901,11 @@ def integrate_batch(
     batch = systems.batch_size
     m = systems.n_states
     y0_arr = np.asarray(y0, dtype=np.float64)
+    if batch == 1:  # one system shared by every lane: the lanes are those of y0 or t_end
+        if y0_arr.ndim == 2:
+            batch = y0_arr.shape[0]
+        elif np.ndim(t_end) == 1:
+            batch = int(np.shape(t_end)[0])
     if y0_arr.shape == (m,):
         y0_arr = np.broadcast_to(y0_arr, (batch, m))
     if y0_arr.shape != (batch, m):

@@ -1,0 +1,5 @@
+"""``python -m microbeam``: the same as the ``microbeam`` command."""
+
+from microbeam.cli import main
+
+raise SystemExit(main())
