@@ -5,7 +5,8 @@ error norm and automatic initial step), with two differences in the step-size co
 
 * a PI controller (Gustafsson; Hairer & Wanner, Sec. IV.2) replaces the I controller
   after accepted steps: ``factor = SAFETY * err**(-ALPHA) * err_prev**BETA`` with
-  ``ALPHA = 0.17``, ``BETA = 0.04`` (Hairer and Wanner's DOPRI5 code), ``err_prev`` the norm of the last accepted step
+  ``ALPHA = 0.17``, ``BETA = 0.04`` (Hairer and Wanner's DOPRI5 code), ``err_prev`` the norm
+  of the last accepted step
   (floored at ``1e-4``, and ``1e-4`` before the first step, as in Hairer's DOPRI5),
   clipped to ``[MIN_FACTOR, MAX_FACTOR] = [0.2, 10]`` and to ``<= 1`` right after a
   rejection; after a rejection ``factor = max(MIN_FACTOR, SAFETY * err**(-1/5))``;
