@@ -291,3 +291,23 @@ def test_length_scale_of_a_theory_that_ignores_it_is_refused():
     ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS)
     with pytest.raises(ParameterError, match=r"'l0' does not enter the 'paper' theory"):
         critical_perturbations(model, ctrl, "l0")
+
+
+def test_nominal_model_must_be_the_design_model():
+    model = HubBeamModel.from_device()
+    ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS)
+    other = HubBeamModel.from_device(TABLE1.replace(length=450e-6))
+    with pytest.raises(ParameterError, match="differs from the model the controller was designed on"):
+        critical_perturbations(other, ctrl, "length")
+    with pytest.raises(ParameterError, match=r"pass controller\.model as the nominal model"):
+        max_real_part(other, ctrl, "length", 0.0)
+
+
+def test_undamped_loop_is_marginal_and_gets_no_critical_search():
+    model = HubBeamModel.from_device()
+    ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS.replace(omegabar=0.0))
+    res = critical_perturbations(model, ctrl, "length", n_grid=21)
+    assert res.nominal == "marginal" and not res.nominal_stable
+    assert res.lower is None and res.upper is None
+    assert critical_perturbations(model, design_controlled_lagrangian(model, DEFAULT_GAINS), "length",
+                                  n_grid=21).nominal == "stable"

@@ -19,6 +19,7 @@ from rich.console import Console
 from rich.table import Table
 
 from microbeam.errors import GainConditionError, MicrobeamError
+from microbeam.io import to_jsonable
 
 try:  # typer >= 0.20 vendors click as typer._click; older releases use click itself
     from typer import _click as click
@@ -44,32 +45,6 @@ class CliExitError(Exception):
     def __init__(self, code: int, message: str) -> None:
         super().__init__(message)
         self.code = code
-
-
-def to_jsonable(obj):
-    """Convert numpy arrays/scalars, complex numbers and non-finite floats to JSON values.
-
-    Complex numbers become ``{"real": x, "imag": y}`` everywhere; infinities become
-    the strings ``"inf"``/``"-inf"`` and NaN becomes ``null``.
-    """
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, complex | np.complexfloating):
-        return {"real": to_jsonable(float(obj.real)), "imag": to_jsonable(float(obj.imag))}
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        x = float(obj)
-        if math.isnan(x):
-            return None
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        return x
-    return obj
 
 
 def print_json(obj) -> None:

@@ -47,10 +47,30 @@ __all__ = [
     "critical_lower_length",
     "critical_perturbations",
     "max_real_part",
+    "nearest_crossings",
     "paper_condition",
     "undamped_line_deltas",
     "undamped_line_residual",
 ]
+
+
+#: ``|max Re(lambda)| / omega_1`` at or below this is *marginal* (a centre to round-off, e.g.
+#: omegabar = 0): neither asymptotically stable nor unstable, and no critical search is made.
+MARGINAL_TOL = 1e-9
+
+
+def _check_pair(model: HubBeamModel, controller: Controller) -> None:
+    """Refuse a nominal model that is not the one the controller was designed on."""
+    cm = getattr(controller, "model", None)
+    if cm is None or cm is model:
+        return
+    if (cm.device, cm.n_modes, cm.theory) != (model.device, model.n_modes, model.theory):
+        raise ParameterError(
+            "The nominal model differs from the model the controller was designed on "
+            f"(device/N/theory: {model.n_modes} mode(s), {model.theory!r} vs {cm.n_modes}, {cm.theory!r}"
+            f"{'' if cm.device == model.device else ', devices differ'}); pass controller.model as the "
+            "nominal model: perturbations are relative to the design model."
+        )
 
 
 _THEORY_SCALES = {
@@ -129,9 +149,10 @@ def max_real_part(
         ``(max real part / omega_1, eigenvalue [1/s])``: the real part normalised by
         the nominal first frequency, and the eigenvalue that attains it.
     """
+    _check_pair(model, controller)
     lin = linearize(perturbed_plant(model, name, delta, n_modes), controller)
     ev = lin.eigenvalues[0]
-    return float(ev.real / model.omega1), complex(ev)
+    return float(ev.real / abs(model.omega1)), complex(ev)
 
 
 @dataclass(frozen=True)
@@ -184,8 +205,14 @@ class RobustnessResult:
 
     @property
     def stable(self) -> np.ndarray:
-        """Eigenvalue verdict on the grid (max real part < 0)."""
-        return self.max_real < 0
+        """Eigenvalue verdict on the grid: asymptotically stable (max Re / omega_1 < -MARGINAL_TOL)."""
+        return self.max_real < -MARGINAL_TOL
+
+    @property
+    def nominal(self) -> str:
+        """Verdict at delta = 0: ``"stable"``, ``"marginal"`` (within MARGINAL_TOL) or ``"unstable"``."""
+        m = float(self.max_real[int(np.searchsorted(self.deltas, 0.0))])
+        return "stable" if m < -MARGINAL_TOL else ("marginal" if m <= MARGINAL_TOL else "unstable")
 
     def agreement(self) -> dict:
         """Where the paper's condition and the eigenvalues agree, and where it is only sufficient or fails.
@@ -245,6 +272,7 @@ class RobustnessResult:
             "frequency_lower_rad_s": lo[2],
             "frequency_upper_rad_s": hi[2],
             "nominal_stable": self.nominal_stable,
+            "nominal": self.nominal,
             "paper_condition": (
                 {"holds_everywhere": bool(self.paper_condition.all()),
                  "holds_nowhere": bool(not self.paper_condition.any()), **self.agreement()}
@@ -270,6 +298,58 @@ def _crossing(model, controller, name, a, b, fa, xtol, n_modes) -> CriticalPertu
     hopf = abs(ev.imag) > 1e-6 * scale
     return CriticalPerturbation(delta=float(root), crossing="hopf" if hopf else "divergence",
                                 frequency_rad_s=float(abs(ev.imag)) if hopf else 0.0)
+
+
+def nearest_crossings(
+    model: HubBeamModel,
+    controller: Controller,
+    name: str,
+    deltas: np.ndarray,
+    max_real: np.ndarray,
+    xtol: float,
+    n_modes: int | None = None,
+) -> tuple[bool, CriticalPerturbation | None, CriticalPerturbation | None]:
+    """Refine the sign changes of the largest real part nearest to delta = 0 on either side.
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        Nominal design model.
+    controller : Controller
+        Controller designed on ``model``.
+    name : str
+        Perturbed parameter.
+    deltas : numpy.ndarray
+        Sorted grid containing 0.
+    max_real : numpy.ndarray
+        ``max Re(lambda) / omega_1`` on the grid.
+    xtol : float
+        Tolerance of Brent's method.
+    n_modes : int, optional
+        Modes of the plant.
+
+    Returns
+    -------
+    tuple
+        ``(nominal_stable, lower, upper)``; no search is made unless the nominal loop is
+        asymptotically stable (``max Re / omega_1 < -MARGINAL_TOL``). An unstable window
+        narrower than the grid step can be missed.
+    """
+    i0 = int(np.searchsorted(deltas, 0.0))
+    nominal_stable = bool(max_real[i0] < -MARGINAL_TOL)
+    lower = upper = None
+    if nominal_stable:
+        for j in range(i0, 0, -1):
+            if max_real[j - 1] >= 0:
+                lower = _crossing(model, controller, name, deltas[j - 1], deltas[j], max_real[j - 1],
+                                  xtol, n_modes)
+                break
+        for j in range(i0, deltas.size - 1):
+            if max_real[j + 1] >= 0:
+                upper = _crossing(model, controller, name, deltas[j], deltas[j + 1], max_real[j],
+                                  xtol, n_modes)
+                break
+    return nominal_stable, lower, upper
 
 
 def critical_perturbations(
@@ -315,20 +395,10 @@ def critical_perturbations(
         )
     if n_grid < 5:
         raise ParameterError(f"n_grid = {n_grid!r} must be >= 5.")
+    _check_pair(model, controller)
     deltas = np.union1d(np.linspace(lo, hi, n_grid), [0.0])
     mr = np.array([max_real_part(model, controller, name, d, n_modes=n_modes)[0] for d in deltas])
-    i0 = int(np.searchsorted(deltas, 0.0))
-    nominal_stable = bool(mr[i0] < 0)
-    lower = upper = None
-    if nominal_stable:
-        for j in range(i0, 0, -1):
-            if mr[j - 1] >= 0:
-                lower = _crossing(model, controller, name, deltas[j - 1], deltas[j], mr[j - 1], xtol, n_modes)
-                break
-        for j in range(i0, deltas.size - 1):
-            if mr[j + 1] >= 0:
-                upper = _crossing(model, controller, name, deltas[j], deltas[j + 1], mr[j], xtol, n_modes)
-                break
+    nominal_stable, lower, upper = nearest_crossings(model, controller, name, deltas, mr, xtol, n_modes)
     if isinstance(controller, ControlledLagrangian) and (n_modes or model.n_modes) == 1:
         pc = np.array([paper_condition(model, controller, name, d).holds for d in deltas])
     else:
@@ -386,6 +456,7 @@ def paper_condition(
     from microbeam.control.stability import shaped_hessian
     from microbeam.scaling import Scales
 
+    _check_pair(model, controller)
     plant = perturbed_plant(model, name, delta, 1).model
     m0 = model.mass_matrix
     mt = plant.mass_matrix - m0

@@ -33,8 +33,8 @@ from microbeam.montecarlo import _Progress, batch_eigenvalues
 from microbeam.robustness import (
     RobustnessResult,
     _check_param,
-    _crossing,
     critical_perturbations,
+    nearest_crossings,
     perturbed_plant,
 )
 
@@ -84,18 +84,8 @@ def _check_axes(
 
 def _critical_on_grid(model, ctrl, name, deltas, plants, i0, xtol, n_modes):
     """Nearest sign changes of the largest real part around delta = 0 (as critical_perturbations)."""
-    mr = batch_eigenvalues(plants, ctrl)[:, 0].real / model.omega1
-    nominal_stable = bool(mr[i0] < 0)
-    lower = upper = None
-    if nominal_stable:
-        for j in range(i0, 0, -1):
-            if mr[j - 1] >= 0:
-                lower = _crossing(model, ctrl, name, deltas[j - 1], deltas[j], mr[j - 1], xtol, n_modes)
-                break
-        for j in range(i0, deltas.size - 1):
-            if mr[j + 1] >= 0:
-                upper = _crossing(model, ctrl, name, deltas[j], deltas[j + 1], mr[j], xtol, n_modes)
-                break
+    mr = batch_eigenvalues(plants, ctrl)[:, 0].real / abs(model.omega1)
+    nominal_stable, lower, upper = nearest_crossings(model, ctrl, name, deltas, mr, xtol, n_modes)
     return float(mr[i0]), nominal_stable, lower, upper
 
 
