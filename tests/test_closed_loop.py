@@ -235,3 +235,39 @@ def test_violated_gains_give_unstable_linear_loop():
     g = Gains(abar=(1.0, 2.5, 1.0), omegabar=0.2)
     lin = linearize(MODEL, design_controlled_lagrangian(MODEL, g, check=False))
     assert lin.max_real > 0
+
+
+def test_state_matrix_keeps_the_linear_part_of_a_cubic_term_about_a_nonzero_set_point():
+    from microbeam.closed_loop import nondim_system
+    from microbeam.feedback import FeedbackLaw
+    from microbeam.integrate import PolySystem
+    from microbeam.model import HubBeamModel
+
+    model = HubBeamModel.from_device()
+    sc_angle = model.device.thickness / model.device.length
+    theta_d = 0.3 * sc_angle
+    kc = -2.0e-7 / sc_angle**3
+    law = FeedbackLaw(kq=[0.0, -2.4e-7], kv=[0.0, -5.7e-13], q_ref=[0.0, theta_d], cm=[0.0, 1.0],
+                      kc=kc, tau0=-kc * theta_d**3)
+    sysnd = nondim_system(model, law)
+    a = sysnd.state_matrix()
+    poly = PolySystem(Minv=sysnd.Minv, K=sysnd.K, C=sysnd.C, b=sysnd.b, kq=sysnd.kq, kv=sysnd.kv,
+                      qref=sysnd.qref, cm=sysnd.cm, kc=sysnd.kc, tau0=sysnd.tau0)
+    y0 = np.concatenate([sysnd.qref, np.zeros(2)])
+    np.testing.assert_allclose(poly.rhs_np(0.0, y0), 0.0, atol=1e-12)
+    h = 1e-6
+    jac = np.column_stack([(poly.rhs_np(0.0, y0 + h * e) - poly.rhs_np(0.0, y0 - h * e)) / (2 * h)
+                           for e in np.eye(4)])
+    np.testing.assert_allclose(a, jac, rtol=1e-6, atol=1e-8)
+
+
+def test_state_matrix_refuses_a_set_point_that_is_not_an_equilibrium():
+    from microbeam.closed_loop import nondim_system
+    from microbeam.errors import ParameterError
+    from microbeam.feedback import FeedbackLaw
+    from microbeam.model import HubBeamModel
+
+    model = HubBeamModel.from_device()
+    law = FeedbackLaw(kq=[0.0, -1e-7], kv=[0.0, 0.0], q_ref=[0.0, 0.0], cm=[0.0, 0.0], tau0=1e-9)
+    with pytest.raises(ParameterError, match="is not an equilibrium of the closed loop"):
+        nondim_system(model, law).state_matrix()

@@ -110,11 +110,34 @@ class NondimSystem:
         return self.b.size
 
     def state_matrix(self) -> np.ndarray:
-        """Linearisation about q = qref, v = 0 (the cubic terms vanish there), nondimensional."""
-        n = self.n_dof
+        """Linearisation about the set point q = qref, v = 0, nondimensional.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(2n, 2n)`` Jacobian of the right-hand side there.
+
+        Raises
+        ------
+        ParameterError
+            If the set point is not an equilibrium of the closed loop (then a
+            linearisation about it says nothing about stability).
+        """
+        n, q = self.n_dof, self.qref
+        s = float(self.cm @ q)
+        cubic = np.einsum("rstu,s,t,u->r", self.C, q, q, q)
+        residual = self.Minv @ (self.b * (self.kc * s**3 + self.tau0) - self.K @ q - cubic)
+        if np.max(np.abs(residual)) > 1e-12 * (1.0 + np.max(np.abs(q))):
+            raise ParameterError(
+                f"The set point qref = {q.tolist()} is not an equilibrium of the closed loop "
+                f"(acceleration {residual.tolist()} there); use a feedback law whose set point has "
+                f"zero deflection and no net torque."
+            )
+        dcubic = 3.0 * np.einsum("rstu,t,u->rs", self.C, q, q)  # C symmetric
+        kq = self.kq + 3.0 * self.kc * s**2 * self.cm
         a = np.zeros((2 * n, 2 * n))
         a[:n, n:] = np.eye(n)
-        a[n:, :n] = self.Minv @ (np.outer(self.b, self.kq) - self.K)
+        a[n:, :n] = self.Minv @ (np.outer(self.b, kq) - self.K - dcubic)
         a[n:, n:] = self.Minv @ np.outer(self.b, self.kv)
         return a
 

@@ -332,16 +332,16 @@ class HubBeamModel:
     def frequencies_free_hub(self) -> np.ndarray:
         """Flexible natural frequencies with the hub free (inertia J_h, no torque) [rad/s].
 
-        The N nonzero eigenvalues of ``[[K, 0], [0, 0]] v = omega^2 M v``; the
-        remaining rigid-body mode (omega = 0) is left out. Rayleigh–Ritz bounds:
+        The N nonzero eigenvalues of ``[[K, 0], [0, 0]] v = omega^2 M v``. With no
+        torque the hub row of eq. (4) gives ``qddot_theta = -M_theta,f qddot_f / M_theta,theta``;
+        eliminating it leaves ``K v = omega^2 (M_ff - M_f,theta M_theta,f / M_theta,theta) v``,
+        whose eigenvalues are exactly those N (the rigid-body mode omega = 0 is removed
+        by construction, not by picking the eigenvalue nearest 0). Rayleigh–Ritz bounds:
         they converge from above to :func:`free_hub_betas` as N grows.
         """
-        n = self.n_dof
-        kk = np.zeros((n, n))
-        kk[:-1, :-1] = self.stiffness
-        lam = scipy.linalg.eigh(kk, self.mass_matrix, eigvals_only=True)
-        # drop the rigid-body eigenvalue (the one closest to zero)
-        lam = np.delete(lam, np.argmin(np.abs(lam)))
+        m = self.mass_matrix
+        m_cond = m[:-1, :-1] - np.outer(m[:-1, -1], m[-1, :-1]) / m[-1, -1]
+        lam = scipy.linalg.eigh(self.stiffness, 0.5 * (m_cond + m_cond.T), eigvals_only=True)
         return _frozen(np.sign(lam) * np.sqrt(np.abs(lam)))
 
     @property
