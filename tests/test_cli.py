@@ -296,8 +296,10 @@ def test_config_missing_file_exits_2(capsys, tmp_path):
 
 FAKE_SUMMARY = {
     "claims": [
-        {"figure": "2", "claim": "energy constant", "quantity": "drift", "value": 1e-10, "holds": True},
-        {"figure": "4", "claim": "critical", "quantity": "l~", "value": {"critical": -0.075}, "holds": False},
+        {"figure": "2", "claim": "energy constant", "quantity": "drift", "value": 1e-10, "holds": True,
+         "basis": "independent"},
+        {"figure": "4", "claim": "critical", "quantity": "l~", "value": {"critical": -0.075}, "holds": False,
+         "basis": "calibrated"},
     ],
     "all_hold": False,
     "elapsed_s": 1.5,
@@ -321,7 +323,8 @@ def test_reproduce_command_text(capsys, tmp_path, fake_reproduce):
     assert code == 0
     assert fake_reproduce == [{"out": tmp_path / "r", "progress": True}]
     assert "Fig. 2: energy constant" in out and "holds" in out
-    assert "DOES NOT HOLD" in out
+    assert "DOES NOT HOLD [calibrated]" in out
+    assert "1/1 of the independent ones" in out
     assert "1/2 claims hold" in out
 
 

@@ -63,7 +63,8 @@ def test_summary_json_structure(repro):
     assert on_disk == json.loads(json.dumps(summary))
     assert isinstance(on_disk["claims"], list) and len(on_disk["claims"]) >= 10
     for c in on_disk["claims"]:
-        assert set(c) == {"figure", "claim", "quantity", "value", "holds"}
+        assert set(c) == {"figure", "claim", "quantity", "value", "holds", "basis"}
+        assert c["basis"] in summary["bases"]
         assert c["figure"] in {"2", "3", "4"}
         assert isinstance(c["claim"], str) and c["claim"]
         assert isinstance(c["quantity"], str) and c["quantity"]
@@ -140,13 +141,23 @@ def test_figure4_growth_rate_signs(repro, dl, grows):
         assert envelope_rate(ds, max_amplitude=0.9e-6) == pytest.approx(rate, rel=1e-9)
 
 
+def test_calibrated_claims_are_marked(repro):
+    _, summary = repro
+    bases = {c["claim"]: c["basis"] for c in summary["claims"]}
+    assert sum(b == "calibrated" for b in bases.values()) == 4  # three l~ cases and the critical l~
+    assert summary["all_independent_hold"] is False  # eq. (34) is not sufficient: an honest failure
+    independent_failures = [c for c in summary["claims"] if c["basis"] == "independent" and not c["holds"]]
+    assert [c["claim"][:8] for c in independent_failures] == ["eq. (34)"]
+
+
 def test_summary_lines(repro):
     _, summary = repro
     lines = main_summary_lines(summary)
     assert len(lines) == len(summary["claims"])
     for line, c in zip(lines, summary["claims"], strict=True):
         assert line.startswith(f"Fig. {c['figure']}: ")
-        assert line.endswith("-> holds" if c["holds"] else "-> DOES NOT HOLD")
+        mark = "-> holds" if c["holds"] else "-> DOES NOT HOLD"
+        assert line.endswith(mark if c["basis"] == "independent" else f"{mark} [{c['basis']}]")
 
 
 # ----------------------------------------------------------------------------------------

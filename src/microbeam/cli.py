@@ -185,7 +185,7 @@ def design_cmd(
             t.add_row(c.equation, c.expression, f"{c.value:.4e} {c.unit}", f"{c.margin:.4g}",
                       "[green]yes[/green]" if c.holds else "[red]NO[/red]")
         console.print(t)
-        console.print("Hessian (21) eigenvalues, SI: "
+        console.print("Hessian (21) eigenvalues, SI (mixed units, only their signs mean something): "
                       + ", ".join(f"{v:.4e}" for v in chk.hessian_eigenvalues))
         console.print("Hessian (21) eigenvalues, nondimensional: "
                       + ", ".join(f"{v:.4g}" for v in chk.hessian_eigenvalues_scaled))

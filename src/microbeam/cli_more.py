@@ -54,7 +54,11 @@ def simulate_cmd(
     plot: Annotated[Path | None, typer.Option("--plot", help="Write the 4-panel figure (PNG/PDF).")] = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Simulate one nonlinear closed-loop run (plant with --modes modes, controller on 1 mode)."""
+    """Simulate one nonlinear closed-loop run (plant with --modes modes, controller on 1 mode).
+
+    With --controller pd, --eps and --omega are the PD gains kpbar = kp/(m22 omega_1^2) and
+    kdbar = kd/(m22 omega_1) (the CL law with abar = (1, 1, 1) is this PD).
+    """
     from microbeam.control import design_controlled_lagrangian, design_lqr, design_pd
     from microbeam.io import write_netcdf_atomic
     from microbeam.plant import Plant
@@ -66,9 +70,15 @@ def simulate_cmd(
     if controller is ControllerKind.cl:
         ctrl = design_controlled_lagrangian(design, gains_from_cli(design, a, eps, omega, si))
     elif controller is ControllerKind.pd:
-        g = gains_from_cli(design, a, eps, omega, si)
+        if a is not None or si:
+            raise CliExitError(2, "--controller pd takes only --eps (kpbar) and --omega (kdbar); "
+                                  "drop --a/--si.")
+        g = gains_from_cli(design, None, eps, omega, False)
         ctrl = design_pd(design, g.epsbar, g.omegabar)
     else:
+        if a is not None or eps is not None or omega is not None or si:
+            raise CliExitError(2, "--controller lqr has its own weights (unit Q, r = 1 on the "
+                                  "nondimensional state); drop --a/--eps/--omega/--si.")
         ctrl = design_lqr(design)
     ds = simulate(plant, ctrl, initial_state(plant, q_f=q_f0), t_end, method=method, rtol=rtol, atol=atol)
     if out is not None:
@@ -118,7 +128,10 @@ def reproduce_cmd(
         print_json(summary)
         return
     for line in main_summary_lines(summary):
-        console.print(line, highlight=False)
+        console.print(line, highlight=False, markup=False, soft_wrap=True)
     n_hold = sum(c["holds"] for c in summary["claims"])
-    console.print(f"{n_hold}/{len(summary['claims'])} claims hold; files in {out}/ "
-                  f"({summary['elapsed_s']:.1f} s)")
+    indep = [c for c in summary["claims"] if c["basis"] == "independent"]
+    console.print(f"{n_hold}/{len(summary['claims'])} claims hold "
+                  f"({sum(c['holds'] for c in indep)}/{len(indep)} of the independent ones; the others "
+                  f"are [calibrated] or [by-construction], see summary.json 'bases'); files in {out}/ "
+                  f"({summary['elapsed_s']:.1f} s)", markup=False, highlight=False)

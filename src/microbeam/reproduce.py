@@ -11,7 +11,10 @@ condition (q_f = 1e-7 m, everything else zero, :func:`~microbeam.simulate.initia
   relative change of L: l~ = -0.06, -0.07, -0.09.
 
 Every claim of section 5 is listed in ``summary.json`` with the quantity that
-tests it, its value in this run and whether it holds.
+tests it, its value in this run, whether it holds and its ``basis``: claims that
+hold because the default gains were calibrated on them (Figure 4's stability
+pattern and critical l~) or by construction of the matched loop are marked so,
+apart from the independent outcomes.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from microbeam import __version__
 from microbeam.closed_loop import linearize
 from microbeam.control.gains import DEFAULT_GAINS, Gains
 from microbeam.control.lagrangian import design_controlled_lagrangian
-from microbeam.io import write_json_atomic, write_netcdf_atomic
+from microbeam.io import to_jsonable, write_json_atomic, write_netcdf_atomic
 from microbeam.model import HubBeamModel
 from microbeam.plant import Plant
 from microbeam.simulate import initial_state, simulate
@@ -91,8 +94,18 @@ def envelope_rate(ds: xr.Dataset, *, max_amplitude: float | None = None) -> floa
     return float(slope)
 
 
-def _claim(figure: str, claim: str, quantity: str, value, holds: bool) -> dict:
-    return {"figure": figure, "claim": claim, "quantity": quantity, "value": value, "holds": bool(holds)}
+#: How a claim's verdict relates to the choices of the reproduction (``basis`` of a claim).
+BASES = {
+    "independent": "an outcome of this run that no choice of the reproduction forces",
+    "calibrated": "holds because DEFAULT_GAINS were calibrated on it (docs/gains.md); a consistency "
+                  "check of the calibration, not independent evidence for the paper",
+    "by-construction": "true by construction of the matched closed loop; a consistency check of the code",
+}
+
+
+def _claim(figure: str, claim: str, quantity: str, value, holds: bool, basis: str = "independent") -> dict:
+    return {"figure": figure, "claim": claim, "quantity": quantity, "value": value, "holds": bool(holds),
+            "basis": basis}
 
 
 def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = None,
@@ -148,7 +161,8 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
             _claim("2", "total energy of the closed loop remains constant (Fig. 2c)",
                    "max |E-hat(t) - E-hat(0)| / E-hat(0)", drift, drift < 1e-6),
             _claim("2", "the matched equilibrium is a centre (undamped)",
-                   "max |Re(lambda)| / omega_1 of the linearised loop", centre, centre < 1e-9),
+                   "max |Re(lambda)| / omega_1 of the linearised loop", centre, centre < 1e-9,
+                   "by-construction"),
             _claim("2", "the phase plane of q_f is a closed orbit (Fig. 2d)",
                    "peak |q_f| in the last tenth / first tenth of the record", amp_ratio,
                    abs(amp_ratio - 1) < 0.05),
@@ -206,7 +220,7 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
                 "growth rate of the q_f envelope from the nonlinear run [1/s] "
                 "(linearised max Re(lambda) beside it)",
                 {"nonlinear": rate, "linearised": lin},
-                (rate > 0 and lin > 0) if want_growth else (rate < 0 and lin < 0)))
+                (rate > 0 and lin > 0) if want_growth else (rate < 0 and lin < 0), "calibrated"))
             labels.append(f"$\\tilde l$ = {dl:+.2f} ({expected[dl]}; rate {rate:+.0f} 1/s)")
             write_netcdf_atomic(d, out / f"figure4_{abs(dl):.2f}.nc")
             files.append(str(out / f"figure4_{abs(dl):.2f}.nc"))
@@ -222,7 +236,7 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
             "critical relative length error (eigenvalues, Brent to 1e-6)",
             {"critical": lower, "crossing": crit.lower.crossing if crit.lower else None,
              "frequency_rad_s": crit.lower.frequency_rad_s if crit.lower else None},
-            lower is not None and -0.08 < lower < -0.07))
+            lower is not None and -0.08 < lower < -0.07, "calibrated"))
         bar.advance(task)
         variants = [(0.1, 0.05), (10.0, 0.05), (0.1, 2.0), (10.0, 2.0)]
         crits = [critical_lower_length(gains.replace(epsbar=eb, omegabar=ob), model) for eb, ob in variants]
@@ -242,6 +256,8 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
     summary = {
         "claims": claims,
         "all_hold": all(c["holds"] for c in claims),
+        "all_independent_hold": all(c["holds"] for c in claims if c["basis"] == "independent"),
+        "bases": BASES,
         "gains": gains.to_dict(),
         "gains_si": gains.to_si(model).to_dict(),
         "device": model.device.to_dict(),
@@ -273,6 +289,7 @@ def main_summary_lines(summary: dict) -> list[str]:
     lines = []
     for c in summary["claims"]:
         mark = "holds" if c["holds"] else "DOES NOT HOLD"
+        basis = "" if c["basis"] == "independent" else f" [{c['basis']}]"
         lines.append(f"Fig. {c['figure']}: {c['claim']} -- {c['quantity']} = "
-                     f"{json.dumps(c['value'])} -> {mark}")
+                     f"{json.dumps(to_jsonable(c['value']))} -> {mark}{basis}")
     return lines

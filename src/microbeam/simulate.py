@@ -267,7 +267,7 @@ def simulate(
         "t_final_s": float(time[-1]) if time.size else 0.0,
         "t_stop_s": run.t_stop * sc.time,
         "status": _STATUS_NAMES[run.status],
-        "message": run.message,
+        "message": f"{run.message} (times nondimensional: 1 unit = {sc.time:.6g} s)",
         "n_accepted": run.n_accepted,
         "n_rejected": run.n_rejected,
         "n_fev": run.n_fev,

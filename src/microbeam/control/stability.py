@@ -103,7 +103,7 @@ def _raw_conditions(model: HubBeamModel, gains: Gains) -> list[tuple]:
         ("eq26_a3", "(26)", "a3 > 0", si.a3, "1/(kg m^2)", "choose abar3 > 0"),
         ("eq26_det", "(26)", "a1 a3 - a2^2 > 0", det, "1/(kg^2 m^2)",
          "increase abar1 abar3 or decrease |abar2| so that M-hat is positive definite"),
-        ("eq26_D", "(26)", "a1 m11 + a2 m12 > 0", D, "-",
+        ("eq26_D", "(26)", "a1 m11 + a2 m12 > 0", D, "1",
          "increase abar1 or change abar2 so that a1 m11 + a2 m12 > 0"),
     ]
 
