@@ -356,7 +356,7 @@ def _gather(src, lo, L):  # pragma: no cover - compiled
 
 @njit(cache=True, error_model="numpy")
 def _gather_nonzero(C2, lo, L):  # pragma: no cover - compiled
-    """Cubic coefficients of lanes ``lo .. lo+L`` that are nonzero in at least one lane.
+    """Coefficients (cubic tensor or stiffness) of lanes ``lo .. lo+L`` nonzero in some lane.
 
     Returns the flattened indices ``((j*n + s)*n + t)*n + u`` (ascending) and the
     coefficients, shape (nnz, L). Skipping a term that is zero in every lane leaves the
@@ -389,12 +389,13 @@ def _gather_nonzero(C2, lo, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs_lanes(Y, OUT, Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W):
+def _rhs_lanes(Y, OUT, Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W):
     """Lane-innermost right-hand side; same arithmetic per lane as ``system.rhs``.
 
-    ``Y, OUT``: (2n, L); ``Mi, Kl``: (n*n, L); ``Cl``: (nnz, L) with flattened indices
-    ``nz``; vectors (n, L); ``kcl, tau0l``: (L,). ``TAU`` (L,) receives the torque;
-    ``F`` (n, L) and ``W`` (L,) are scratch.
+    ``Y, OUT``: (2n, L); ``Mi``: (n*n, L); ``Kl``: (nnz_K, L) with flattened indices
+    ``nzk`` (``j*n + k``); ``Cl``: (nnz, L) with flattened indices ``nz``; vectors (n, L);
+    ``kcl, tau0l``: (L,). ``TAU`` (L,) receives the torque; ``F`` (n, L) and ``W`` (L,) are
+    scratch. Terms whose coefficient is zero in every lane of the chunk are skipped.
     """  # pragma: no cover - compiled
     m, L = Y.shape
     n = m // 2
@@ -404,8 +405,8 @@ def _rhs_lanes(Y, OUT, Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU
         for l in range(L):
             TAU[l] += kql[i, l] * (Y[i, l] - qrefl[i, l]) + kvl[i, l] * Y[n + i, l]
     for l in range(L):
-        W[l] = 0.0
-    for i in range(n):
+        W[l] = cml[0, l] * Y[0, l]
+    for i in range(1, n):
         for l in range(L):
             W[l] += cml[i, l] * Y[i, l]
     for l in range(L):
@@ -414,9 +415,11 @@ def _rhs_lanes(Y, OUT, Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU
     for j in range(n):
         for l in range(L):
             F[j, l] = bl[j, l] * TAU[l]
-        for k in range(n):
-            for l in range(L):
-                F[j, l] -= Kl[j * n + k, l] * Y[k, l]
+    for p in range(nzk.shape[0]):  # stiffness entries that are nonzero in some lane, ascending
+        j = nzk[p] // n
+        k = nzk[p] % n
+        for l in range(L):
+            F[j, l] -= Kl[p, l] * Y[k, l]
     for p in range(nz.shape[0]):
         flat = nz[p]
         u = flat % n
@@ -428,8 +431,10 @@ def _rhs_lanes(Y, OUT, Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU
     for i in range(n):
         for l in range(L):
             OUT[i, l] = Y[n + i, l]
-            OUT[n + i, l] = 0.0
-    for j in range(n):
+    for r in range(n):
+        for l in range(L):
+            OUT[n + r, l] = Mi[r * n, l] * F[0, l]
+    for j in range(1, n):
         for r in range(n):
             for l in range(L):
                 OUT[n + r, l] += Mi[r * n + j, l] * F[j, l]
@@ -478,7 +483,7 @@ def _run_chunk(
 
     # ---- gather the lane parameters, lane innermost
     Mi = _gather(Minv2, lo, L)
-    Kl = _gather(K2, lo, L)
+    nzk, Kl = _gather_nonzero(K2, lo, L)
     nz, Cl = _gather_nonzero(C2, lo, L)
     bl = _gather(b2, lo, L)
     kql = _gather(kq2, lo, L)
@@ -496,6 +501,7 @@ def _run_chunk(
     ERR = np.empty((m, L))
     KS = np.empty((7, m, L))
     TAU = np.empty(L)
+    SS = np.empty(L)
     F = np.empty((n, L))
     W = np.empty(L)
     T = np.zeros(L)
@@ -525,7 +531,7 @@ def _run_chunk(
         ST[l] = _RUNNING
         EP[l] = ERR_PREV_FLOOR
 
-    _rhs_lanes(Y, KS[0], Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
+    _rhs_lanes(Y, KS[0], Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
     for l in range(L):
         g = lo + l
         NFEV[l] = 1
@@ -567,7 +573,7 @@ def _run_chunk(
     for i in range(m):
         for l in range(L):
             Ytmp[i, l] = Y[i, l] + H[l] * KS[0, i, l]
-    _rhs_lanes(Ytmp, KS[1], Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
+    _rhs_lanes(Ytmp, KS[1], Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
     for l in range(L):
         if ST[l] != _RUNNING:
             continue
@@ -619,29 +625,39 @@ def _run_chunk(
         # stages 1..5 and the FSAL stage 6 at y_new; one call site of the lane rhs
         for s in range(1, 7):
             inp = Ynew if s == 6 else Ytmp
+            ns = s if s < 6 else 6
             for i in range(m):
+                c0 = _A[s, 0] if s < 6 else _B[0]
                 for l in range(L):
-                    inp[i, l] = 0.0
-                if s < 6:
-                    for j in range(s):
-                        a = _A[s, j]
-                        for l in range(L):
-                            inp[i, l] += a * KS[j, i, l]
-                else:
-                    for j in range(6):
-                        bj = _B[j]
-                        for l in range(L):
-                            inp[i, l] += bj * KS[j, i, l]
+                    inp[i, l] = c0 * KS[0, i, l]
+                for j in range(1, ns):
+                    a = _A[s, j] if s < 6 else _B[j]
+                    for l in range(L):
+                        inp[i, l] += a * KS[j, i, l]
                 for l in range(L):
                     inp[i, l] = Y[i, l] + HS[l] * inp[i, l]
-            _rhs_lanes(inp, KS[s], Mi, Kl, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
+            _rhs_lanes(inp, KS[s], Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
         for i in range(m):
+            e0 = _E[0]
             for l in range(L):
-                ERR[i, l] = 0.0
-            for j in range(7):
+                ERR[i, l] = e0 * KS[0, i, l]
+            for j in range(1, 7):
                 ej = _E[j]
                 for l in range(L):
                     ERR[i, l] += ej * KS[j, i, l]
+
+        # scaled error norm of every lane, vectorised over the lanes; a non-finite
+        # y_new or f(y_new) makes the sum NaN (x * 0 is NaN for x = inf or NaN, else +-0)
+        for l in range(L):
+            SS[l] = 0.0
+        for i in range(m):
+            for l in range(L):
+                e = ERR[i, l] * HS[l]
+                sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
+                rr = e / sc
+                SS[l] += rr * rr + (Ynew[i, l] * 0.0 + KS[6, i, l] * 0.0)
+        for l in range(L):
+            SS[l] = math.sqrt(SS[l] / m)
 
         for l in range(L):
             if ST[l] != _RUNNING:
@@ -649,17 +665,8 @@ def _run_chunk(
             g = lo + l
             hs = HS[l]
             NFEV[l] += 6
-            ssum = 0.0
-            finite = True
-            for i in range(m):
-                e = ERR[i, l] * hs
-                sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
-                rr = e / sc
-                ssum += rr * rr
-                if not (np.isfinite(Ynew[i, l]) and np.isfinite(KS[6, i, l])):
-                    finite = False
-            err = math.sqrt(ssum / m)
-            if not (finite and np.isfinite(err)):
+            err = SS[l]
+            if not np.isfinite(err):
                 ST[l] = 4
                 n_run -= 1
                 continue

@@ -92,7 +92,8 @@ def _accept_factor(err, err_prev, rejected_before):  # pragma: no cover - compil
     if err == 0.0:
         factor = MAX_FACTOR
     else:
-        factor = SAFETY * err ** (-ALPHA) * err_prev**BETA
+        # = SAFETY * err**(-ALPHA) * err_prev**BETA with one exp and two logs (cheaper than two pows)
+        factor = SAFETY * math.exp(BETA * math.log(err_prev) - ALPHA * math.log(err))
         factor = min(MAX_FACTOR, max(MIN_FACTOR, factor))
     if rejected_before:
         factor = min(1.0, factor)
