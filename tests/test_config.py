@@ -208,7 +208,7 @@ def test_section_not_a_table():
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(ConfigError, match=r"does not exist; check the path"):
+    with pytest.raises(ConfigError, match=r"does not exist or is not a file; check the path"):
         load_config(tmp_path / "nope.toml")
     with pytest.raises(ConfigError, match="does not exist"):
         load_config(tmp_path)  # a directory is not a config file

@@ -35,7 +35,7 @@ from microbeam.errors import ConfigError, ParameterError, UnitError
 from microbeam.params import TABLE1, Device
 from microbeam.theories import THEORIES
 
-__all__ = ["Scenario", "load_config", "parse_quantity", "scenario_from_dict"]
+__all__ = ["Scenario", "load_config", "parse_quantity", "read_text_file", "scenario_from_dict"]
 
 
 @lru_cache(maxsize=1)
@@ -156,16 +156,39 @@ def load_config(path: str | Path | None) -> Scenario:
     """
     if path is None:
         return Scenario(device=TABLE1)
+    text = read_text_file(path, "Config file", "check the path passed to --config")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"Config file {str(path)!r} is not valid TOML: {exc}.") from None
+    return scenario_from_dict(data, source=str(path))
+
+
+def read_text_file(path: str | Path, what: str, hint: str) -> str:
+    """Read a UTF-8 text file, or raise :class:`ConfigError` saying why it cannot be read.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for the message (e.g. ``"Config file"``).
+    hint : str
+        How to fix a missing file (e.g. ``"check the path passed to --config"``).
+
+    Returns
+    -------
+    str
+        The text.
+    """
     p = Path(path)
     if not p.is_file():
-        raise ConfigError(f"Config file {str(p)!r} does not exist; check the path passed to --config.")
+        raise ConfigError(f"{what} {str(p)!r} does not exist or is not a file; {hint}.")
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        return p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"Config file {str(p)!r} cannot be read: {exc}.") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"Config file {str(p)!r} is not valid TOML: {exc}.") from None
-    return scenario_from_dict(data, source=str(p))
+        raise ConfigError(f"{what} {str(p)!r} cannot be read ({exc}); check its permissions and "
+                          f"encoding.") from None
 
 
 def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scenario:

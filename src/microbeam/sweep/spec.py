@@ -610,16 +610,10 @@ def load_spec(path: str | Path) -> SweepSpec:
     ConfigError
         Missing or unreadable file, invalid TOML, unknown key or invalid value.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"Sweep spec {str(p)!r} does not exist or is not a file; check the SPEC path.")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(
-            f"Sweep spec {str(p)!r} cannot be read ({exc}); check its permissions and encoding."
-        ) from None
-    return spec_from_toml(text, source=str(p))
+    from microbeam.config import read_text_file
+
+    text = read_text_file(path, "Sweep spec", "check the SPEC path")
+    return spec_from_toml(text, source=str(path))
 
 
 def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
