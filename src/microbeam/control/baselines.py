@@ -225,10 +225,7 @@ class LQR(_LinearBaseline):
         numpy.ndarray
             The cost-to-go.
         """
-        sc = Scales.from_model(self.model)
-        q = np.array(q, dtype=float)
-        q[..., -1] -= self.target_angle
-        y = sc.to_nondim(np.concatenate([q, np.asarray(qdot, dtype=float)], axis=-1))
+        sc, y = self._error_state(q, qdot)
         return sc.energy * np.einsum("...i,ij,...j->...", y, self.riccati, y)
 
     def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -246,13 +243,17 @@ class LQR(_LinearBaseline):
         tuple of numpy.ndarray
             ``(dV/dq, dV/dqdot)``.
         """
-        sc = Scales.from_model(self.model)
-        q = np.array(q, dtype=float)
-        q[..., -1] -= self.target_angle
-        y = sc.to_nondim(np.concatenate([q, np.asarray(qdot, dtype=float)], axis=-1))
+        sc, y = self._error_state(q, qdot)
         g = 2.0 * sc.energy * (y @ self.riccati) / sc.state
         n = self.model.n_dof
         return g[..., :n], g[..., n:]
+
+    def _error_state(self, q: np.ndarray, qdot: np.ndarray) -> tuple[Scales, np.ndarray]:
+        """Scales and the nondimensional error state x~ = (q - q_ref, qdot) / units."""
+        sc = Scales.from_model(self.model)
+        q = np.array(q, dtype=float)
+        q[..., -1] -= self.target_angle
+        return sc, sc.to_nondim(np.concatenate([q, np.asarray(qdot, dtype=float)], axis=-1))
 
     def describe(self) -> dict:
         """JSON-friendly description."""
