@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from microbeam.cli import main
@@ -240,3 +241,25 @@ def test_spillover_bad_max_modes(capsys):
 def test_spillover_bad_t_end(capsys):
     assert_error(capsys, ["spillover", "--max-modes", "1", "--t-end", "-1"], 2,
                  "t_end = -1.0 s must be finite")
+
+
+def test_map_writes_dataset_and_figure(capsys, tmp_path):
+    import xarray as xr
+
+    nc, png = tmp_path / "map.nc", tmp_path / "map.png"
+    d = run_json(capsys, "map", "--x", "1.7", "1.9", "2", "--y", "0.8", "1.0", "2", "--grid", "41",
+                 "--out", str(nc), "--plot", str(png))
+    assert d["axes"] == ["abar2", "abar3"] and d["param"] == "length"
+    crit = np.array([[np.nan if v is None else v for v in row] for row in d["critical_lower"]], dtype=float)
+    assert crit.shape == (2, 2)
+    # abar2 = 1.9, abar3 = 1.0 is next to the default gains: critical about -0.083
+    assert crit[1, 1] == pytest.approx(-0.0829, abs=5e-4)
+    ds = xr.open_dataset(nc)
+    np.testing.assert_allclose(ds.critical_lower.values, crit, equal_nan=True)
+    ds.close()
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_map_unknown_axis_exits_2(capsys):
+    code, _, err = run(capsys, "map", "--axes", "abar2", "kp", "--x", "1", "2", "2", "--y", "1", "2", "2")
+    assert code == 2 and "Unknown gain axis 'kp'" in err and "Traceback" not in err

@@ -300,3 +300,73 @@ def spillover_cmd(
                       f"tip envelope {r.tip_envelope_first_m:.3g} m (first tenth) -> "
                       f"{r.tip_envelope_last_m:.3g} m (last tenth), ratio {r.decay_ratio:.3g}; "
                       f"peak |tau| {r.peak_tau_N_m:.3g} N m; energy ratio {r.energy_ratio:.3g}")
+
+
+@app.command("map")
+def map_cmd(
+    param: Annotated[str, typer.Option("--param", help="Parameter to perturb.")] = "length",
+    axes: Annotated[tuple[str, str], typer.Option(
+        "--axes", help="Two gains spanning the map: abar1, abar2, abar3, epsbar, omegabar.")] = (
+        "abar2", "abar3"),
+    x: Annotated[tuple[float, float, int], typer.Option(
+        "--x", help="LO HI N: values of the first gain.")] = (1.5, 1.95, 10),
+    y: Annotated[tuple[float, float, int], typer.Option(
+        "--y", help="LO HI N: values of the second gain.")] = (0.8, 1.2, 9),
+    config: ConfigOpt = None,
+    a: AOpt = None,
+    eps: EpsOpt = None,
+    omega: OmegaOpt = None,
+    si: SiOpt = False,
+    delta_range: RangeOpt = None,
+    grid: GridOpt = 101,
+    modes: PlantModesOpt = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Write the map dataset (NetCDF).")] = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the figure (.png/.pdf/.svg).")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Stability map: critical change of --param over a grid of two gains (the others fixed)."""
+    import numpy as np
+
+    from microbeam.io import atomic_path, write_netcdf_atomic
+    from microbeam.robustness_maps import plot_stability_map, stability_map
+
+    if plot is not None and plot.suffix.lower() not in _PLOT_SUFFIXES:
+        raise CliExitError(2, f"error: --plot {str(plot)!r} has suffix {plot.suffix!r}; use one of "
+                              f"{', '.join(_PLOT_SUFFIXES)}.")
+    for flag, (lo, hi, n) in (("--x", x), ("--y", y)):
+        if n < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ParameterError(f"{flag} {lo:g} {hi:g} {n} needs finite LO, HI and N >= 1 values.")
+    lo, hi = _range(delta_range)
+    model, gains, _ = _design(config, a, eps, omega, si)
+    ds = stability_map(model, gains, param, tuple(axes),
+                       (np.linspace(x[0], x[1], x[2]), np.linspace(y[0], y[1], y[2])),
+                       delta_range=(lo, hi), n_grid=grid, n_modes=_plant_modes(config, modes),
+                       progress=not as_json)
+    if out is not None:
+        write_netcdf_atomic(ds, out)
+    if plot is not None:
+        ax = plot_stability_map(ds)
+        with atomic_path(plot) as tmp:
+            ax.figure.savefig(tmp, format=plot.suffix.lstrip(".").lower(), dpi=150)
+    ax0, ax1 = ds.critical_lower.dims
+    summary = {
+        "param": param,
+        "axes": [ax0, ax1],
+        "values": [ds[ax0].values, ds[ax1].values],
+        "critical_lower": ds.critical_lower.values,
+        "critical_upper": ds.critical_upper.values,
+        "valid_gains": ds.valid_gains.values,
+        "out": str(out) if out else None,
+        "plot": str(plot) if plot else None,
+    }
+    if as_json:
+        print_json(summary)
+        return
+    t = Table(title=f"Critical lower change of {param} (rows {ax0}, columns {ax1}; '-' none or invalid)")
+    t.add_column(f"{ax0} \\ {ax1}")
+    for v in ds[ax1].values:
+        t.add_column(f"{v:.4g}", justify="right")
+    for i, v in enumerate(ds[ax0].values):
+        row = ds.critical_lower.values[i]
+        t.add_row(f"{v:.4g}", *("-" if not np.isfinite(c) else f"{c:.4f}" for c in row))
+    console.print(t)
