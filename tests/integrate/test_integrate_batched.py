@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -11,10 +13,14 @@ from microbeam.integrate import (
     BatchSummary,
     PolySystem,
     Status,
-    integrate_batch,
     integrate_dopri5,
 )
+from microbeam.integrate import integrate_batch as _integrate_batch
 from microbeam.integrate.rhs import torque_np
+
+#: The lanes of this file run DOPRI5 (the default method is DOP853): they are checked against
+#: integrate_dopri5.
+integrate_batch = functools.partial(_integrate_batch, method="dopri5")
 
 RTOL, ATOL = 1e-10, 1e-12
 N_LANES = 200
@@ -317,7 +323,6 @@ def test_batched_system_validation() -> None:
 
 
 def test_one_shared_system_runs_as_many_lanes_as_y0_has() -> None:
-    from microbeam.integrate import PolySystem, integrate_batch, integrate_dopri5
 
     rng = np.random.default_rng(5)
     single = _shared_test_system()

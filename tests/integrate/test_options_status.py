@@ -44,11 +44,16 @@ Y0 = np.array([0.3, -0.2, 0.1, 0.4])
 # ------------------------------------------------------------------------------------------------
 def test_one_set_of_defaults():
     assert SolverOptions() == DEFAULT_OPTIONS
-    assert (DEFAULT_OPTIONS.method, DEFAULT_OPTIONS.rtol, DEFAULT_OPTIONS.atol) == ("dopri5", 1e-8, 1e-10)
+    # DOP853: fewer evaluations than DOPRI5 at these tolerances (docs/benchmarks.md, "Default method")
+    assert (DEFAULT_OPTIONS.method, DEFAULT_OPTIONS.rtol, DEFAULT_OPTIONS.atol) == ("dop853", 1e-8, 1e-10)
     assert DEFAULT_OPTIONS.max_steps == 1_000_000
     assert DEFAULT_OPTIONS.bound == 1e3  # 0.1.0 had 1e6 in the engines and sweeps, 1e3 in simulate
-    assert DEFAULT_OPTIONS.controller == PIController()
-    assert METHOD_NAMES == tuple(METHODS) == ("dopri5", "scipy-DOP853", "scipy-RK45", "scipy-Radau",
+    assert DEFAULT_OPTIONS.controller is None  # the method's own controller
+    assert SolverOptions(method="dopri5").step_controller == PIController()  # Hairer's DOPRI5 constants
+    assert SolverOptions(method="dop853").step_controller == PIController(alpha=0.125, beta=0.0,
+                                                                         reject_exponent=0.125)
+    assert DEFAULT_OPTIONS.replace(method="dop853").step_controller.alpha == 0.125
+    assert METHOD_NAMES == tuple(METHODS) == ("dopri5", "dop853", "scipy-DOP853", "scipy-RK45", "scipy-Radau",
                                                "scipy-LSODA")
     with pytest.raises(dataclasses.FrozenInstanceError):
         DEFAULT_OPTIONS.rtol = 1e-3  # type: ignore[misc]
@@ -69,7 +74,7 @@ def test_replace_and_resolve():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"method": "euler"}, r"Unknown method 'euler'; valid methods are dopri5, scipy-DOP853"),
+        ({"method": "euler"}, r"Unknown method 'euler'; valid methods are dopri5, dop853, scipy-DOP853"),
         ({"rtol": 0.5}, r"rtol = 0.5 is outside \[1e-14, 1e-1\]; pass a relative tolerance"),
         ({"rtol": True}, r"rtol = True is a boolean; pass a number"),
         ({"atol": "small"}, r"atol = 'small' is not a number; pass a float"),

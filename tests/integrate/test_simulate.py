@@ -14,9 +14,10 @@ import microbeam
 from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian, design_lqr, design_pd
 from microbeam.errors import ParameterError
+from microbeam.integrate.options import DEFAULT_METHOD
 from microbeam.plant import Plant
 from microbeam.scaling import Scales
-from microbeam.simulate import METHODS, initial_state, simulate
+from microbeam.simulate import METHODS, dataset, initial_state, simulate
 
 
 def state(ds: xr.Dataset) -> np.ndarray:
@@ -38,7 +39,7 @@ def damped_run(plant, ctrl) -> xr.Dataset:
 
 
 def test_method_registry():
-    assert set(METHODS) == {"dopri5", "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-LSODA"}
+    assert set(METHODS) == {"dopri5", "dop853", "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-LSODA"}
     assert all(callable(f) for f in METHODS.values())
 
 
@@ -170,7 +171,7 @@ def test_dataset_variables_units_and_attrs(damped_run, model):
     assert ds.time.attrs["units"] == "s"
     a = ds.attrs
     assert a["microbeam_version"] == microbeam.__version__
-    assert a["solver"] == "dopri5"
+    assert a["solver"] == DEFAULT_METHOD
     assert a["rtol"] == 1e-10 and a["atol"] == 1e-12
     assert "nondimensional" in a["tolerance_units"]
     assert a["status"] == "success"
@@ -188,6 +189,17 @@ def test_dataset_variables_units_and_attrs(damped_run, model):
     assert a["t_end_s"] == 2e-3
     assert a["t_final_s"] == pytest.approx(2e-3, rel=1e-12)
     assert a["n_accepted"] > 0 and a["n_fev"] > a["n_accepted"]
+
+
+def test_dataset_is_the_one_xarray_builds(damped_run):
+    """simulate's direct construction of the Dataset equals xarray's public constructor."""
+    ds = damped_run
+    data = {k: (v.dims, v.values, v.attrs) for k, v in ds.data_vars.items()}
+    coords = {k: (k, ds[k].values, ds[k].attrs) for k in ("time", "mode")}
+    fast = dataset(data, coords, dict(ds.attrs))
+    xr.testing.assert_identical(fast, xr.Dataset(data, coords=coords, attrs=dict(ds.attrs)))
+    assert list(fast.indexes) == ["time", "mode"]
+    assert fast.sel(time=ds.time.values[3]).q_theta.item() == ds.q_theta.values[3]
 
 
 def test_dataset_netcdf_round_trip(damped_run, tmp_path):

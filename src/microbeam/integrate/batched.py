@@ -2,16 +2,19 @@
 
 Each lane is one closed loop of a batched :class:`~microbeam.integrate.system.PolySystem`
 with its own initial state and end time; per lane the steps are those of
-:func:`~microbeam.integrate.integrate_dopri5` (kernel: :mod:`microbeam.integrate.batched_kernel`).
+:func:`~microbeam.integrate.integrate_rk` with the same method (kernel:
+:mod:`microbeam.integrate.batched_kernel`, right-hand sides :mod:`microbeam.integrate.lanes_rhs`).
 No trajectory is stored: the engine returns per-lane summaries computed on the fly
 (:class:`BatchSummary`) and, optionally, the states resampled on a shared coarse grid.
-Working memory is ``O(n**4 * chunk)`` per thread plus ``O(n)`` per lane for the results, so
-``B = 1e5`` lanes need a few tens of MB (plus ``B * len(t_coarse) * 2n * 8`` bytes for the
-coarse trajectories, if requested). Everything is nondimensional.
+Working memory is ``O(stages * n * chunk)`` per thread (fields shared by every lane, such as a
+large cubic tensor, are stored once) plus ``O(n)`` per lane for the results, so ``B = 1e5``
+lanes need a few tens of MB (plus ``B * len(t_coarse) * 2n * 8`` bytes for the coarse
+trajectories, if requested). Everything is nondimensional.
 """
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -20,13 +23,15 @@ from numpy.typing import ArrayLike
 
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.integrate.batched_kernel import batch_kernel
+from microbeam.integrate.batched_kernel import batch_task
+from microbeam.integrate.lanes_rhs import KINDS
 from microbeam.integrate.options import SolverOptions, check_times
+from microbeam.integrate.rk_methods import RK_METHODS
 from microbeam.integrate.scalar import check_initial_states
 from microbeam.integrate.status import Status
 from microbeam.integrate.system import PolySystem
 
-__all__ = ["BatchSummary", "integrate_batch"]
+__all__ = ["BatchOutputs", "BatchSummary", "check_lane_inputs", "integrate_batch", "kernel_form", "run_tasks"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +43,7 @@ class BatchSummary:
     t_end : ndarray, shape (B,)
         Requested end times.
     status : ndarray of int8, shape (B,)
-        :class:`~microbeam.integrate.dopri5.Status` code per lane.
+        :class:`~microbeam.integrate.status.Status` code per lane.
     t_final : ndarray, shape (B,)
         Time of the last accepted step.
     y_final : ndarray, shape (B, 2n)
@@ -93,7 +98,7 @@ class BatchSummary:
 
     @filldoc
     def message(self, i: int) -> str:
-        """The sentence of :class:`~microbeam.integrate.dopri5.EngineResult` for lane ``i``.
+        """The sentence of :class:`~microbeam.integrate.scalar.EngineResult` for lane ``i``.
 
         Parameters
         ----------
@@ -132,12 +137,115 @@ def _per_lane(name: str, value: ArrayLike, batch: int, rule: str) -> np.ndarray:
     return np.array(arr, dtype=np.float64, order="C", copy=True)
 
 
+def check_lane_inputs(systems: PolySystem, y0: ArrayLike, t_end: ArrayLike, band: ArrayLike,
+                      t_coarse: ArrayLike | None, **options) -> tuple:
+    """Validate the arguments shared by the batched engines (CPU lanes, GPU).
+
+    Parameters
+    ----------
+    systems, y0, t_end, band, t_coarse : see integrate_batch
+        The lanes, initial states, end times, settling bands and coarse grid.
+    **options
+        ``options`` and its overrides (``method``, ``rtol``, ``atol``, ``max_steps``, ``bound``).
+
+    Returns
+    -------
+    tuple
+        ``(opts, y0 (B, 2n), t_end (B,), band (B,), t_coarse (k,), coarse (B, k, 2n) or (1, 0, 2n))``.
+    """
+    if not isinstance(systems, PolySystem):
+        raise ParameterError(
+            f"systems must be a PolySystem, got {type(systems).__name__}; build one with "
+            "PolySystem(...) or PolySystem.stack(...)."
+        )
+    base = options.pop("options", None)
+    opts = SolverOptions.resolve(base, **options)
+    if not opts.compiled:
+        raise ParameterError(
+            f"method {opts.method!r} is not a compiled method; the batched engines run "
+            f"{', '.join(RK_METHODS)}."
+        )
+    batch = systems.batch_size
+    m = systems.n_states
+    if batch == 1:  # one system shared by every lane: the lanes are those of y0 or t_end
+        if np.ndim(y0) == 2:
+            batch = int(np.shape(y0)[0])
+        elif np.ndim(t_end) == 1:
+            batch = int(np.shape(t_end)[0])
+    y0_arr = check_initial_states(y0, batch, m)
+    t_end_arr = _per_lane("t_end", t_end, batch, "must be finite and > 0")
+    band_arr = _per_lane("band", band, batch, "must be finite and > 0")
+    if t_coarse is None:
+        tc = np.empty(0)
+        coarse = np.empty((1, 0, m))
+    else:
+        tc = check_times("t_coarse", t_coarse, float(t_end_arr.max()), "max(t_end)")
+        coarse = np.full((batch, tc.size, m), np.nan)
+    return opts, y0_arr, t_end_arr, band_arr, tc, coarse
+
+
+def kernel_form(systems: PolySystem, kernel: str = "auto") -> np.integer:
+    """The right-hand-side form of the batched kernel (:data:`~microbeam.integrate.lanes_rhs.KINDS`).
+
+    Parameters
+    ----------
+    systems : PolySystem
+        The lanes.
+    kernel : str
+        ``"auto"`` (the fastest that applies: ``"two"`` for one mode, ``"lanes"`` for
+        constant mass, else ``"any"``) or one of the forms.
+
+    Returns
+    -------
+    numpy.integer
+        The form's marker (its type selects the compiled variant).
+    """
+    if kernel == "auto":
+        if not systems.constant_mass:
+            return KINDS["any"]
+        return KINDS["two"] if systems.n == 2 else KINDS["lanes"]
+    if kernel not in KINDS:  # a name
+        raise ParameterError(f"kernel = {kernel!r} is unknown; pass 'auto' or one of {', '.join(KINDS)}.")
+    if kernel != "any" and not systems.constant_mass:
+        raise ParameterError(
+            f"kernel = {kernel!r} needs constant mass and no prescribed hub motion; pass 'any' or 'auto'."
+        )
+    if kernel == "two" and systems.n != 2:
+        raise ParameterError(f"kernel = 'two' needs n = 2 coordinates (one mode), not n = {systems.n}.")
+    return KINDS[kernel]
+
+
+def run_tasks(task_fn, n: int, size: int) -> None:
+    """Run ``task_fn(lo, hi)`` over ``[0, n)`` in pieces of ``size`` on ``numba.get_num_threads()`` threads.
+
+    The compiled tasks release the GIL, so the threads run in parallel; each takes the next
+    piece when it is done (dynamic load balance). One thread runs them inline.
+
+    Parameters
+    ----------
+    task_fn : callable
+        ``task_fn(lo, hi)``.
+    n, size : int
+        Number of items and items per task.
+    """
+    bounds = [(lo, min(lo + size, n)) for lo in range(0, n, size)]
+    threads = min(numba.get_num_threads(), len(bounds))
+    if threads <= 1:
+        for lo, hi in bounds:
+            task_fn(lo, hi)
+        return
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        for f in [pool.submit(task_fn, lo, hi) for lo, hi in bounds]:
+            f.result()
+
+
 def integrate_batch(
     systems: PolySystem,
     y0: ArrayLike,
     t_end: ArrayLike,
     *,
     options: SolverOptions | None = None,
+    method: str | None = None,
     rtol: float | None = None,
     atol: float | None = None,
     max_steps: int | None = None,
@@ -145,12 +253,12 @@ def integrate_batch(
     band: ArrayLike = 1e-3,
     t_coarse: ArrayLike | None = None,
     chunk: int = 128,
+    kernel: str = "auto",
 ) -> BatchSummary:
     """Integrate ``B`` independent trajectories and return per-lane summaries.
 
-    Per lane the steps are those of
-    :func:`~microbeam.integrate.dopri5.integrate_dopri5` with the same tolerances and
-    automatic initial step.
+    Per lane the steps are those of :func:`~microbeam.integrate.integrate_rk` with the same
+    method, tolerances and automatic initial step.
 
     Parameters
     ----------
@@ -161,9 +269,9 @@ def integrate_batch(
     t_end : array_like, shape (B,) or scalar
         End times ``> 0`` (nondimensional).
     options : SolverOptions, optional
-        Tolerances, step budget, divergence bound and step-size controller (per lane);
-        default :data:`~microbeam.integrate.options.DEFAULT_OPTIONS`.
-    rtol, atol, max_steps, bound : optional
+        Method (a compiled one), tolerances, step budget, divergence bound and step-size
+        controller (per lane); default :data:`~microbeam.integrate.options.DEFAULT_OPTIONS`.
+    method, rtol, atol, max_steps, bound : optional
         Overrides of ``options``.
     band : array_like, shape (B,) or scalar, optional
         Settling band ``> 0`` on ``|q_{n-1} - qref_{n-1}|`` (hub angle, nondimensional).
@@ -171,7 +279,9 @@ def integrate_batch(
         Sorted grid within ``[0, max(t_end)]`` on which all lanes are resampled by dense
         output; points after a lane stopped (or after its ``t_end``) are NaN.
     chunk : int, optional
-        Lanes per work item of the parallel loop (``>= 1``; need not divide ``B``).
+        Lanes (slots) per work item of the parallel loop (``>= 1``; need not divide ``B``).
+    kernel : str, optional
+        Right-hand-side form (:func:`kernel_form`); ``"auto"`` picks the fastest.
 
     Returns
     -------
@@ -184,92 +294,76 @@ def integrate_batch(
     ParameterError
         If an argument is invalid.
     """
-    if not isinstance(systems, PolySystem):
-        raise ParameterError(
-            f"systems must be a PolySystem, got {type(systems).__name__}; build one with "
-            "PolySystem(...) or PolySystem.stack(...)."
-        )
-    opts = SolverOptions.resolve(options, rtol=rtol, atol=atol, max_steps=max_steps, bound=bound)
-    batch = systems.batch_size
-    m = systems.n_states
-    if batch == 1:  # one system shared by every lane: the lanes are those of y0 or t_end
-        if np.ndim(y0) == 2:
-            batch = int(np.shape(y0)[0])
-        elif np.ndim(t_end) == 1:
-            batch = int(np.shape(t_end)[0])
-    y0_arr = check_initial_states(y0, batch, m)
-    t_end_arr = _per_lane("t_end", t_end, batch, "must be finite and > 0")
-    band_arr = _per_lane("band", band, batch, "must be finite and > 0")
+    opts, y0_arr, t_end_arr, band_arr, tc, coarse = check_lane_inputs(
+        systems, y0, t_end, band, t_coarse, options=options, method=method, rtol=rtol, atol=atol,
+        max_steps=max_steps, bound=bound)
+    form = kernel_form(systems, kernel)
     if isinstance(chunk, bool) or not isinstance(chunk, int | np.integer) or chunk < 1:
         raise ParameterError(f"chunk = {chunk!r} must be an integer >= 1; pass e.g. 128.")
-    if t_coarse is None:
-        tc = np.empty(0)
-        coarse = np.empty((1, 0, m))
-    else:
-        tc = check_times("t_coarse", t_coarse, float(t_end_arr.max()), "max(t_end)")
-        coarse = np.full((batch, tc.size, m), np.nan)
+    batch, m = y0_arr.shape
+    out = BatchOutputs.empty(batch, m)
+    packed = systems.packed
+    lanes = int(chunk)
+    task = max(lanes, -(-batch // (4 * numba.get_num_threads())))
+    scal = np.array([opts.rtol, opts.atol, opts.max_steps, opts.bound])
+    args = (y0_arr, t_end_arr, band_arr, tc, scal, opts.step_controller.as_array(),
+            RK_METHODS[opts.method].kernel_tableau(), packed, (*out.arrays(), coarse))
+    run_tasks(lambda lo, hi: batch_task(form, lo, hi, min(lanes, hi - lo), *args), batch, task)
+    return out.summary(t_end_arr, None if t_coarse is None else tc, None if t_coarse is None else coarse,
+                       opts)
 
-    o_status = np.empty(batch, dtype=np.int64)
-    o_t = np.empty(batch)
-    o_y = np.empty((batch, m))
-    o_q0f = np.empty(batch)
-    o_q0p = np.empty(batch)
-    o_tipf = np.empty(batch)
-    o_tipp = np.empty(batch)
-    o_taup = np.empty(batch)
-    o_settle = np.empty(batch)
-    o_nacc = np.empty(batch, dtype=np.int64)
-    o_nrej = np.empty(batch, dtype=np.int64)
-    o_nfev = np.empty(batch, dtype=np.int64)
 
-    old_chunksize = numba.get_parallel_chunksize()
-    numba.set_parallel_chunksize(1)  # dynamic scheduling: lanes differ in cost
-    try:
-        batch_kernel(
-            int(chunk),
-            y0_arr,
-            t_end_arr,
-            band_arr,
-            tc,
-            opts.rtol,
-            opts.atol,
-            opts.max_steps,
-            opts.bound,
-            opts.controller.as_array(),
-            *systems.kernel_arrays(),
-            o_status,
-            o_t,
-            o_y,
-            o_q0f,
-            o_q0p,
-            o_tipf,
-            o_tipp,
-            o_taup,
-            o_settle,
-            o_nacc,
-            o_nrej,
-            o_nfev,
-            coarse,
+@dataclass(frozen=True)
+class BatchOutputs:
+    """The kernel's output arrays (one entry per lane), before they become a :class:`BatchSummary`."""
+
+    status: np.ndarray
+    t: np.ndarray
+    y: np.ndarray
+    q0f: np.ndarray
+    q0p: np.ndarray
+    tipf: np.ndarray
+    tipp: np.ndarray
+    taup: np.ndarray
+    settle: np.ndarray
+    nacc: np.ndarray
+    nrej: np.ndarray
+    nfev: np.ndarray
+
+    @classmethod
+    def empty(cls, batch: int, m: int) -> BatchOutputs:
+        """Uninitialised outputs of ``batch`` lanes with ``m`` states.
+
+        Parameters
+        ----------
+        batch, m : int
+            Lanes and states.
+        """
+        f, i = (lambda: np.empty(batch)), (lambda: np.empty(batch, dtype=np.int64))
+        return cls(i(), f(), np.empty((batch, m)), f(), f(), f(), f(), f(), f(), i(), i(), i())
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays in the kernels' order."""
+        return (self.status, self.t, self.y, self.q0f, self.q0p, self.tipf, self.tipp, self.taup,
+                self.settle, self.nacc, self.nrej, self.nfev)
+
+    def summary(self, t_end: np.ndarray, t_coarse: np.ndarray | None, y_coarse: np.ndarray | None,
+                opts: SolverOptions) -> BatchSummary:
+        """The :class:`BatchSummary` of these outputs.
+
+        Parameters
+        ----------
+        t_end : numpy.ndarray
+            End times of the lanes.
+        t_coarse, y_coarse : numpy.ndarray or None
+            Coarse grid and states, if requested.
+        opts : SolverOptions
+            The run's options.
+        """
+        return BatchSummary(
+            t_end=t_end, status=self.status.astype(np.int8), t_final=self.t, y_final=self.y,
+            q0_final=self.q0f, q0_peak=self.q0p, tip_final=self.tipf, tip_peak=self.tipp,
+            tau_peak=self.taup, settling_time=self.settle, n_accepted=self.nacc, n_rejected=self.nrej,
+            n_fev=self.nfev, t_coarse=t_coarse, y_coarse=y_coarse, max_steps=opts.max_steps,
+            bound=opts.bound,
         )
-    finally:
-        numba.set_parallel_chunksize(old_chunksize)
-
-    return BatchSummary(
-        t_end=t_end_arr,
-        status=o_status.astype(np.int8),
-        t_final=o_t,
-        y_final=o_y,
-        q0_final=o_q0f,
-        q0_peak=o_q0p,
-        tip_final=o_tipf,
-        tip_peak=o_tipp,
-        tau_peak=o_taup,
-        settling_time=o_settle,
-        n_accepted=o_nacc,
-        n_rejected=o_nrej,
-        n_fev=o_nfev,
-        t_coarse=None if t_coarse is None else tc,
-        y_coarse=None if t_coarse is None else coarse,
-        max_steps=opts.max_steps,
-        bound=opts.bound,
-    )

@@ -1,17 +1,20 @@
-"""Compiled lane-batched DOPRI5 kernel: many independent trajectories, lane-innermost.
+"""Compiled lane-batched adaptive Runge–Kutta kernel: many trajectories, lane-innermost, with refill.
 
-Lanes are processed in chunks of ``chunk`` lanes, the chunks in parallel (``numba.prange``).
-Inside a chunk every array is laid out lane-innermost (shape ``(..., chunk)``) so that the
-loops over lanes vectorise; each lane keeps its own time, step size, error history and
-status and takes exactly the steps of the scalar kernel (:mod:`microbeam.integrate.dopri5`:
-same arithmetic, same controller, same initial step), and the chunk loops until every lane
-has stopped. Per-lane summaries (final state, peaks of ``|q_0|``, ``|tip @ q|`` and ``|tau|``,
-settling time of the hub angle) are computed on the fly at the accepted steps, and the
-states can be resampled on a shared coarse grid by dense output.
+The trajectories are split into *tasks* (contiguous ranges) that the front end runs on a
+pool of threads (the kernel releases the GIL; a thread takes the next task when it is
+done, so the load balances itself). A task keeps ``L`` lanes (slots) busy: every
+array is laid out lane-innermost (``(..., L)``) so that the stage sums, the right-hand
+side (:mod:`microbeam.integrate.lanes_rhs`) and the error norms vectorise over the lanes,
+while each lane keeps its own time, step size, error history, status and summaries. When a
+lane stops, its results are written and the next trajectory of the task is loaded into the
+slot, so lanes that need fewer steps do not leave their slot idle while the slowest one
+finishes (heterogeneous sweeps). A lane takes exactly the steps of the scalar kernel
+(:func:`~microbeam.integrate.scalar_kernel.rk_core`): the same method data, arithmetic,
+controller, initial step (computed lane by lane with the scalar functions) and summaries.
 
-This module is longer than the package's ~400-line rule on purpose: the chunk loop is one
-compiled function whose stages share their scratch arrays, and splitting it would cost
-either speed (calls across compiled functions with many array arguments) or clarity. The
+This module is longer than the package's ~400-line rule on purpose: the task loop is one
+compiled function whose stages share their scratch arrays, and splitting it further would
+cost speed (calls across compiled functions with long argument lists) or clarity. The
 Python front end is :func:`microbeam.integrate.integrate_batch`. Everything is
 nondimensional.
 """
@@ -21,497 +24,377 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from microbeam.integrate.status import RUNNING
-from microbeam.integrate.stepsize import accept_factor, initial_step, initial_step_trial, reject_factor
-from microbeam.integrate.tableau import A, B, E, P
+from microbeam.integrate.kernel_rhs import marker_bits, rhs_v_cold, scratch_size
+from microbeam.integrate.lanes_rhs import TWO_ROWS, lane_pack, load_two, rhs_lanes
+from microbeam.integrate.scalar_kernel import auto_initial_step
+from microbeam.integrate.stepsize import accept_factor, reject_factor
 
-__all__ = ["batch_kernel"]
+__all__ = ["batch_task"]
+
+RUNNING = -3  # microbeam.integrate.status.RUNNING
+FREE = -4  # a slot without a trajectory
 
 
 @njit(cache=True, error_model="numpy")
-def _gather(src, lo, L):  # pragma: no cover - compiled
-    """Rows ``lo .. lo+L`` of ``src`` (B or 1, size), transposed to (size, L)."""
+def _nonzero_columns(src, lo, hi):  # pragma: no cover - compiled
+    """Indices of the columns of ``src`` (B or 1, size) nonzero in some row of ``lo .. hi``."""
     size = src.shape[1]
-    out = np.empty((size, L))
-    shared = src.shape[0] == 1
-    for l in range(L):
-        r = 0 if shared else lo + l
-        for i in range(size):
-            out[i, l] = src[r, i]
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _gather_nonzero(C2, lo, L):  # pragma: no cover - compiled
-    """Coefficients (cubic tensor or stiffness) of lanes ``lo .. lo+L`` nonzero in some lane.
-
-    Returns the flattened indices ``((j*n + s)*n + t)*n + u`` (ascending) and the
-    coefficients, shape (nnz, L). Skipping a term that is zero in every lane leaves the
-    result unchanged (the scalar :func:`~microbeam.integrate.system.rhs` skips zeros too).
-    """
-    size = C2.shape[1]
-    shared = C2.shape[0] == 1
     keep = np.zeros(size, dtype=np.bool_)
-    for l in range(L):
-        r = 0 if shared else lo + l
+    r0, r1 = (0, 1) if src.shape[0] == 1 else (lo, hi)
+    for r in range(r0, r1):
         for i in range(size):
-            if C2[r, i] != 0.0:
+            if src[r, i] != 0.0:
                 keep[i] = True
-    nnz = 0
-    for i in range(size):
-        if keep[i]:
-            nnz += 1
-    idx = np.empty(nnz, dtype=np.int64)
-    k = 0
-    for i in range(size):
-        if keep[i]:
-            idx[k] = i
-            k += 1
-    out = np.empty((nnz, L))
-    for l in range(L):
-        r = 0 if shared else lo + l
-        for p in range(nnz):
-            out[p, l] = C2[r, idx[p]]
-    return idx, out
+    return np.flatnonzero(keep)
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs_lanes(Y, OUT, Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W):
-    """Lane-innermost right-hand side; same arithmetic per lane as ``system.rhs``.
+def _load_column(dst, l, src, g, cols):  # pragma: no cover - compiled
+    """``dst[:, l] = src[g or 0, cols]`` (all columns when ``cols`` is empty and sizes agree)."""
+    r = 0 if src.shape[0] == 1 else g
+    if cols.shape[0] == 0 and dst.shape[0] == src.shape[1]:
+        for i in range(dst.shape[0]):
+            dst[i, l] = src[r, i]
+    else:
+        for p in range(cols.shape[0]):
+            dst[p, l] = src[r, cols[p]]
 
-    ``Y, OUT``: (2n, L); ``Mi``: (n*n, L); ``Kl``: (nnz_K, L) with flattened indices
-    ``nzk`` (``j*n + k``); ``Cl``: (nnz, L) with flattened indices ``nz``; vectors (n, L);
-    ``kcl, tau0l``: (L,). ``TAU`` (L,) receives the torque; ``F`` (n, L) and ``W`` (L,) are
-    scratch. Terms whose coefficient is zero in every lane of the chunk are skipped.
-    """  # pragma: no cover - compiled
+
+@njit(cache=True, error_model="numpy")
+def _stage_inputs(A, s, KS, Y, HS, INP):  # pragma: no cover - compiled
+    """``INP = Y + HS * sum_{j<s} A[s, j] KS[j]`` over all lanes (zero coefficients skipped)."""
     m, L = Y.shape
-    n = m // 2
-    for l in range(L):
-        TAU[l] = tau0l[l]
-    for i in range(n):
+    for i in range(m):
+        c0 = A[s, 0]
         for l in range(L):
-            TAU[l] += kql[i, l] * (Y[i, l] - qrefl[i, l]) + kvl[i, l] * Y[n + i, l]
-    for l in range(L):
-        W[l] = cml[0, l] * Y[0, l]
-    for i in range(1, n):
+            INP[i, l] = c0 * KS[0, i, l]
+        for j in range(1, s):
+            a = A[s, j]
+            if a != 0.0:
+                for l in range(L):
+                    INP[i, l] += a * KS[j, i, l]
         for l in range(L):
-            W[l] += cml[i, l] * Y[i, l]
-    for l in range(L):
-        s = W[l]
-        TAU[l] += kcl[l] * (s * s * s)
-    for j in range(n):
-        for l in range(L):
-            F[j, l] = bl[j, l] * TAU[l]
-    for p in range(nzk.shape[0]):  # stiffness entries that are nonzero in some lane, ascending
-        j = nzk[p] // n
-        k = nzk[p] % n
-        for l in range(L):
-            F[j, l] -= Kl[p, l] * Y[k, l]
-    for p in range(nz.shape[0]):
-        flat = nz[p]
-        u = flat % n
-        t = (flat // n) % n
-        s = (flat // (n * n)) % n
-        j = flat // (n * n * n)
-        for l in range(L):
-            F[j, l] -= Cl[p, l] * (Y[s, l] * Y[t, l]) * Y[u, l]
-    for i in range(n):
-        for l in range(L):
-            OUT[i, l] = Y[n + i, l]
-    for r in range(n):
-        for l in range(L):
-            OUT[n + r, l] = Mi[r * n, l] * F[0, l]
-    for j in range(1, n):
-        for r in range(n):
-            for l in range(L):
-                OUT[n + r, l] += Mi[r * n + j, l] * F[j, l]
+            INP[i, l] = Y[i, l] + HS[l] * INP[i, l]
 
 
-@njit(cache=True, error_model="numpy")
-def _run_chunk(
-    lo,
-    L,
-    y0,
-    t_end,
-    band,
-    t_coarse,
-    rtol,
-    atol,
-    max_steps,
-    bound,
-    ctrl,
-    Minv2,
-    K2,
-    C2,
-    b2,
-    kq2,
-    kv2,
-    qref2,
-    cm2,
-    kc2,
-    tau02,
-    tip2,
-    o_status,
-    o_t,
-    o_y,
-    o_q0f,
-    o_q0p,
-    o_tipf,
-    o_tipp,
-    o_taup,
-    o_settle,
-    o_nacc,
-    o_nrej,
-    o_nfev,
-    o_coarse,
-):  # pragma: no cover - compiled
+@njit(cache=True, error_model="numpy", nogil=True)
+def batch_task(v, lo, hi, L, y0, t_end, band, t_coarse, scal, ctrl, tab, P2, O):  # pragma: no cover
+    """Trajectories ``lo .. hi - 1`` in ``L`` slots with the right-hand-side form ``v`` (module docstring).
+
+    ``v`` is the marker of :data:`~microbeam.integrate.lanes_rhs.KINDS`; ``scal = (rtol, atol,
+    max_steps, bound)``; ``tab`` the method's arrays; ``P2`` the packed rows; ``O`` the output
+    arrays (per trajectory) and coarse states.
+    """
+    A, Cn, E, E2, Pd, ti = tab
+    ns = ti[0]
+    nd = ti[1]
+    two = ti[2] != 0
+    order = float(ti[3])
+    fac = ti[4:]
+    rtol, atol, bound = scal[0], scal[1], scal[3]
+    max_steps = int(scal[2])
+    o_coarse = O[12]
     m = y0.shape[1]
     n = m // 2
     nc = t_coarse.shape[0]
+    npow = Pd.shape[1]
+    ints = P2[0]
+    given = ints[4] != 0  # a prescribed hub: its angle and rate are inputs, not bounded
+    none = np.empty(0, dtype=np.int64)
 
-    # ---- gather the lane parameters, lane innermost
-    Mi = _gather(Minv2, lo, L)
-    nzk, Kl = _gather_nonzero(K2, lo, L)
-    nz, Cl = _gather_nonzero(C2, lo, L)
-    bl = _gather(b2, lo, L)
-    kql = _gather(kq2, lo, L)
-    kvl = _gather(kv2, lo, L)
-    qrefl = _gather(qref2, lo, L)
-    cml = _gather(cm2, lo, L)
-    tipl = _gather(tip2, lo, L)
-    kcl = _gather(kc2, lo, L)[0]
-    tau0l = _gather(tau02, lo, L)[0]
+    # ---- lane parameters (columns reloaded at each refill); stiffness and cubic entries zero
+    # in every trajectory of the task are skipped, the cubic matrix is stored once when shared
+    nzk = _nonzero_columns(P2[2], lo, hi)
+    Mi = np.empty((n * n, L))
+    Kl = np.empty((nzk.shape[0], L))
+    lin = np.empty((6 * n + 2, L))
+    cshared = P2[4].shape[0] == 1
+    nzc = none if cshared else _nonzero_columns(P2[4], lo, hi)
+    cv = np.empty((1, P2[4].shape[1])) if cshared else np.empty((nzc.shape[0], L))
+    if cshared:
+        for p in range(P2[4].shape[1]):
+            cv[0, p] = P2[4][0, p]
+    two_form = marker_bits(v) == 8
+    LP = np.empty((TWO_ROWS if two_form else 0, L))
+    LD = (Mi, Kl, nzk, lin, cv, cshared, P2[5], P2[6], nzc, LP)
 
     # ---- lane state
     Y = np.empty((m, L))
     Ytmp = np.empty((m, L))
     Ynew = np.empty((m, L))
-    ERR = np.empty((m, L))
-    KS = np.empty((7, m, L))
+    KS = np.empty((nd, m, L))
     TAU = np.empty(L)
-    SS = np.empty(L)
+    TAUN = np.empty(L)
+    S5 = np.empty(L)
+    S3 = np.empty(L)
     F = np.empty((n, L))
+    PR = np.empty((P2[6].shape[0] // 2, L))
     W = np.empty(L)
     T = np.zeros(L)
+    TS = np.zeros(L)
     TE = np.empty(L)
     H = np.zeros(L)
     HS = np.zeros(L)
     LAST = np.zeros(L, dtype=np.bool_)
-    ST = np.empty(L, dtype=np.int64)
+    ST = np.full(L, FREE, dtype=np.int64)
+    RUN = np.zeros(L, dtype=np.bool_)
+    NEED = np.zeros(L, dtype=np.bool_)
     EP = np.empty(L)
     REJ = np.zeros(L, dtype=np.bool_)
     NACC = np.zeros(L, dtype=np.int64)
     NREJ = np.zeros(L, dtype=np.int64)
     NFEV = np.zeros(L, dtype=np.int64)
     CI = np.zeros(L, dtype=np.int64)
+    G = np.zeros(L, dtype=np.int64)
     Q0P = np.zeros(L)
     TIPP = np.zeros(L)
     TAUP = np.zeros(L)
     SET = np.zeros(L)
-    Q = np.empty((m, 4))
+    BAND = np.zeros(L)
+    Q = np.empty((m, npow))
+    yl = np.empty(m)
+    ol = np.empty(m)
+    f1 = np.empty(m)
+    yt = np.empty(m)
+    w = np.empty(scratch_size(ints[0], ints[2]))
     hub = n - 1
+    nxt = lo
 
-    for i in range(m):
+    while True:
+        # ---- refill free slots; a trajectory may stop at once (then the slot stays free)
         for l in range(L):
-            Y[i, l] = y0[lo + l, i]
-    for l in range(L):
-        TE[l] = t_end[lo + l]
-        ST[l] = RUNNING
-        EP[l] = ctrl[6]  # err_prev_floor
-
-    _rhs_lanes(Y, KS[0], Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
-    for l in range(L):
-        g = lo + l
-        NFEV[l] = 1
-        ymax = 0.0
-        finite = True
-        tipv = 0.0
-        for i in range(m):
-            ymax = max(ymax, abs(Y[i, l]))
-            if not np.isfinite(KS[0, i, l]):
-                finite = False
-        for i in range(n):
-            tipv += tipl[i, l] * Y[i, l]
-        Q0P[l] = abs(Y[0, l])
-        TIPP[l] = abs(tipv)
-        TAUP[l] = abs(TAU[l])
-        while CI[l] < nc and t_coarse[CI[l]] <= 0.0:
-            for i in range(m):
-                o_coarse[g, CI[l], i] = Y[i, l]
-            CI[l] += 1
-        if not finite:
-            ST[l] = 4
-        elif ymax > bound:
-            ST[l] = 1
-
-    # ---- initial step (Hairer), lane by lane with the scalar engine's arithmetic
-    for l in range(L):
-        if ST[l] != RUNNING:
-            H[l] = 0.0
-            continue
-        s0 = 0.0
-        s1 = 0.0
-        for i in range(m):
-            sc = atol + abs(Y[i, l]) * rtol
-            s0 += (Y[i, l] / sc) * (Y[i, l] / sc)
-            s1 += (KS[0, i, l] / sc) * (KS[0, i, l] / sc)
-        d0 = math.sqrt(s0 / m)
-        d1 = math.sqrt(s1 / m)
-        H[l] = initial_step_trial(d0, d1, TE[l])
-    for i in range(m):
-        for l in range(L):
-            Ytmp[i, l] = Y[i, l] + H[l] * KS[0, i, l]
-    _rhs_lanes(Ytmp, KS[1], Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
-    for l in range(L):
-        if ST[l] != RUNNING:
-            continue
-        NFEV[l] += 1
-        s1 = 0.0
-        s2 = 0.0
-        for i in range(m):
-            sc = atol + abs(Y[i, l]) * rtol
-            s1 += (KS[0, i, l] / sc) * (KS[0, i, l] / sc)
-            dd = (KS[1, i, l] - KS[0, i, l]) / sc
-            s2 += dd * dd
-        d1 = math.sqrt(s1 / m)
-        h0 = H[l]
-        d2 = math.sqrt(s2 / m) / h0
-        H[l] = initial_step(h0, d1, d2, TE[l], 5.0)
-        if not np.isfinite(H[l]):
-            ST[l] = 4
-
-    n_run = 0
-    for l in range(L):
-        if ST[l] == RUNNING:
-            n_run += 1
-
-    # ---- main loop: every running lane attempts one step per sweep
-    while n_run > 0:
+            while ST[l] == FREE and nxt < hi:
+                g = nxt
+                nxt += 1
+                G[l] = g
+                _load_column(Mi, l, P2[1], g, none)
+                _load_column(Kl, l, P2[2], g, nzk)
+                _load_column(lin, l, P2[3], g, none)
+                if not cshared:
+                    _load_column(cv, l, P2[4], g, nzc)
+                if two_form:
+                    load_two(LP, l, P2, g)
+                Pl = lane_pack(P2, g)
+                for i in range(m):
+                    yl[i] = y0[g, i]
+                    Y[i, l] = yl[i]
+                tau = rhs_v_cold(v, 0.0, yl, ol, Pl, w)
+                T[l] = 0.0
+                TE[l] = t_end[g]
+                BAND[l] = band[g]
+                NACC[l] = 0
+                NREJ[l] = 0
+                NFEV[l] = 1
+                EP[l] = ctrl[6]
+                REJ[l] = False
+                CI[l] = 0
+                ymax = 0.0
+                tipv = 0.0
+                finite = True
+                for i in range(m):
+                    KS[0, i, l] = ol[i]
+                    if not (given and (i == n - 1 or i == m - 1)):
+                        ymax = max(ymax, abs(yl[i]))
+                    if not math.isfinite(ol[i]):
+                        finite = False
+                for i in range(n):
+                    tipv += lin[5 * n + i, l] * yl[i]
+                Q0P[l] = abs(yl[0])
+                TIPP[l] = abs(tipv)
+                TAUP[l] = abs(tau)
+                SET[l] = 0.0
+                while CI[l] < nc and t_coarse[CI[l]] <= 0.0:
+                    for i in range(m):
+                        o_coarse[g, CI[l], i] = yl[i]
+                    CI[l] += 1
+                ST[l] = RUNNING
+                if ymax > bound:
+                    ST[l] = 1
+                if not finite:
+                    ST[l] = 4
+                if ST[l] == RUNNING:
+                    H[l] = auto_initial_step(v, yl, ol, f1, yt, Pl, w, TE[l], rtol, atol, order)
+                    NFEV[l] += 1
+                    if not math.isfinite(H[l]):
+                        ST[l] = 4
+                if ST[l] != RUNNING:
+                    _finish(l, G, ST, T, Y, lin, n, Q0P, TIPP, TAUP, SET, NACC, NREJ, NFEV, O)
+                    ST[l] = FREE
+        n_run = 0
+        # ---- step sizes; a lane out of steps or under the step floor stops here
         for l in range(L):
             HS[l] = 0.0
+            RUN[l] = False
             if ST[l] != RUNNING:
                 continue
             if NACC[l] + NREJ[l] >= max_steps:
                 ST[l] = 2
-                n_run -= 1
-                continue
-            h = H[l]
-            t = T[l]
-            if h < ctrl[7] * max(1.0, abs(t)):  # underflow
+            elif H[l] < ctrl[7] * max(1.0, abs(T[l])):
                 ST[l] = 3
-                n_run -= 1
+            if ST[l] != RUNNING:
+                _finish(l, G, ST, T, Y, lin, n, Q0P, TIPP, TAUP, SET, NACC, NREJ, NFEV, O)
+                ST[l] = FREE
                 continue
-            if t + ctrl[8] * h >= TE[l]:  # stretch
-                HS[l] = TE[l] - t
+            RUN[l] = True
+            n_run += 1
+            if T[l] + ctrl[8] * H[l] >= TE[l]:
+                HS[l] = TE[l] - T[l]
                 LAST[l] = True
             else:
-                HS[l] = h
+                HS[l] = H[l]
                 LAST[l] = False
         if n_run == 0:
-            break
+            if nxt >= hi:
+                break
+            continue
 
-        # stages 1..5 and the FSAL stage 6 at y_new; one call site of the lane rhs
-        for s in range(1, 7):
-            inp = Ynew if s == 6 else Ytmp
-            ns = s if s < 6 else 6
-            for i in range(m):
-                c0 = A[s, 0] if s < 6 else B[0]
-                for l in range(L):
-                    inp[i, l] = c0 * KS[0, i, l]
-                for j in range(1, ns):
-                    a = A[s, j] if s < 6 else B[j]
-                    for l in range(L):
-                        inp[i, l] += a * KS[j, i, l]
-                for l in range(L):
-                    inp[i, l] = Y[i, l] + HS[l] * inp[i, l]
-            _rhs_lanes(inp, KS[s], Mi, Kl, nzk, Cl, nz, bl, kql, kvl, qrefl, cml, kcl, tau0l, TAU, F, W)
-        for i in range(m):
-            e0 = E[0]
+        # ---- stages 1 .. ns (the last one is the FSAL stage at y_new)
+        for s in range(1, ns + 1):
+            inp = Ynew if s == ns else Ytmp
+            _stage_inputs(A, s, KS, Y, HS, inp)
             for l in range(L):
-                ERR[i, l] = e0 * KS[0, i, l]
-            for j in range(1, 7):
+                TS[l] = T[l] + Cn[s] * HS[l]
+            rhs_lanes(v, TS, inp, KS[s], LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w)
+        for l in range(L):
+            TAUN[l] = TAU[l]
+            S5[l] = 0.0
+            S3[l] = 0.0
+        # ---- error norms, vectorised; a non-finite y_new or f(y_new) makes the sum NaN
+        for i in range(m):
+            for l in range(L):
+                Ytmp[i, l] = E[0] * KS[0, i, l]
+            for j in range(1, ns + 1):
                 ej = E[j]
                 for l in range(L):
-                    ERR[i, l] += ej * KS[j, i, l]
+                    Ytmp[i, l] += ej * KS[j, i, l]
+            if two:
+                for l in range(L):
+                    sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
+                    r = Ytmp[i, l] / sc
+                    S5[l] += r * r + (Ynew[i, l] * 0.0 + KS[ns, i, l] * 0.0)
+                for l in range(L):
+                    Ytmp[i, l] = E2[0] * KS[0, i, l]
+                for j in range(1, ns + 1):
+                    ej = E2[j]
+                    for l in range(L):
+                        Ytmp[i, l] += ej * KS[j, i, l]
+                for l in range(L):
+                    sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
+                    r = Ytmp[i, l] / sc
+                    S3[l] += r * r
+            else:
+                for l in range(L):
+                    sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
+                    r = (Ytmp[i, l] * HS[l]) / sc
+                    S5[l] += r * r + (Ynew[i, l] * 0.0 + KS[ns, i, l] * 0.0)
+        any_need = False
+        for l in range(L):
+            if two:
+                s5 = S5[l]
+                s3 = S3[l]
+                S5[l] = 0.0 if s5 == 0.0 and s3 == 0.0 else abs(HS[l]) * s5 / math.sqrt((s5 + 0.01 * s3) * m)
+            else:
+                S5[l] = math.sqrt(S5[l] / m)
+            t_new = TE[l] if LAST[l] else T[l] + HS[l]
+            NEED[l] = RUN[l] and S5[l] <= 1.0 and CI[l] < nc and t_coarse[CI[l]] < t_new
+            any_need = any_need or NEED[l]
+        if any_need:  # the extra stages of the continuous extension (DOP853), all lanes at once
+            for s in range(ns + 1, nd):
+                _stage_inputs(A, s, KS, Y, HS, Ytmp)
+                for l in range(L):
+                    TS[l] = T[l] + Cn[s] * HS[l]
+                rhs_lanes(v, TS, Ytmp, KS[s], LD, P2, G, NEED, TAU, F, PR, W, yl, ol, w)
 
-        # scaled error norm of every lane, vectorised over the lanes; a non-finite
-        # y_new or f(y_new) makes the sum NaN (x * 0 is NaN for x = inf or NaN, else +-0)
+        # ---- accept or reject, lane by lane
         for l in range(L):
-            SS[l] = 0.0
-        for i in range(m):
-            for l in range(L):
-                e = ERR[i, l] * HS[l]
-                sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
-                rr = e / sc
-                SS[l] += rr * rr + (Ynew[i, l] * 0.0 + KS[6, i, l] * 0.0)
-        for l in range(L):
-            SS[l] = math.sqrt(SS[l] / m)
-
-        for l in range(L):
-            if ST[l] != RUNNING:
+            if not RUN[l]:
                 continue
-            g = lo + l
+            g = G[l]
             hs = HS[l]
-            NFEV[l] += 6
-            err = SS[l]
-            if not np.isfinite(err):
+            NFEV[l] += ns
+            err = S5[l]
+            if not math.isfinite(err):
                 ST[l] = 4
-                n_run -= 1
+                _finish(l, G, ST, T, Y, lin, n, Q0P, TIPP, TAUP, SET, NACC, NREJ, NFEV, O)
+                ST[l] = FREE
                 continue
             if err <= 1.0:
                 t = T[l]
                 t_new = TE[l] if LAST[l] else t + hs
-                if CI[l] < nc and t_coarse[CI[l]] <= t_new:
+                if NEED[l]:
+                    NFEV[l] += nd - ns - 1
                     for i in range(m):
-                        for k in range(4):
+                        for p in range(npow):
                             acc = 0.0
-                            for j in range(7):
-                                acc += KS[j, i, l] * P[j, k]
-                            Q[i, k] = acc
-                    while CI[l] < nc and t_coarse[CI[l]] <= t_new:
-                        ts = t_coarse[CI[l]]
-                        if ts >= t_new:
-                            for i in range(m):
-                                o_coarse[g, CI[l], i] = Ynew[i, l]
-                        else:
-                            x = (ts - t) / hs
-                            for i in range(m):
-                                val = 0.0
-                                xp = x
-                                for k in range(4):
-                                    val += Q[i, k] * xp
-                                    xp *= x
-                                o_coarse[g, CI[l], i] = Y[i, l] + hs * val
-                        CI[l] += 1
+                            for j in range(nd):
+                                acc += KS[j, i, l] * Pd[j, p]
+                            Q[i, p] = acc
+                while CI[l] < nc and t_coarse[CI[l]] <= t_new:
+                    ts = t_coarse[CI[l]]
+                    if ts >= t_new:
+                        for i in range(m):
+                            o_coarse[g, CI[l], i] = Ynew[i, l]
+                    else:
+                        x = (ts - t) / hs
+                        for i in range(m):
+                            val = 0.0
+                            for p in range(npow - 1, -1, -1):
+                                val = (val + Q[i, p]) * (x if fac[p] == 0 else 1.0 - x)
+                            o_coarse[g, CI[l], i] = Y[i, l] + hs * val
+                    CI[l] += 1
                 ymax = 0.0
                 for i in range(m):
                     Y[i, l] = Ynew[i, l]
-                    KS[0, i, l] = KS[6, i, l]
-                    ymax = max(ymax, abs(Ynew[i, l]))
+                    KS[0, i, l] = KS[ns, i, l]
+                    if not (given and (i == n - 1 or i == m - 1)):
+                        ymax = max(ymax, abs(Ynew[i, l]))
                 T[l] = t_new
                 NACC[l] += 1
                 tipv = 0.0
                 for i in range(n):
-                    tipv += tipl[i, l] * Y[i, l]
+                    tipv += lin[5 * n + i, l] * Y[i, l]
                 Q0P[l] = max(Q0P[l], abs(Y[0, l]))
                 TIPP[l] = max(TIPP[l], abs(tipv))
-                TAUP[l] = max(TAUP[l], abs(TAU[l]))
-                if abs(Y[hub, l] - qrefl[hub, l]) > band[g]:
+                TAUP[l] = max(TAUP[l], abs(TAUN[l]))
+                if abs(Y[hub, l] - lin[4 * n - 1, l]) > BAND[l]:
                     SET[l] = t_new
                 if ymax > bound:
                     ST[l] = 1
-                    n_run -= 1
                 elif LAST[l]:
                     ST[l] = 0
-                    n_run -= 1
                 else:
                     H[l] = H[l] * accept_factor(err, EP[l], REJ[l], ctrl)
                     EP[l] = max(err, ctrl[6])
                     REJ[l] = False
+                if ST[l] != RUNNING:
+                    _finish(l, G, ST, T, Y, lin, n, Q0P, TIPP, TAUP, SET, NACC, NREJ, NFEV, O)
+                    ST[l] = FREE
             else:
                 H[l] = H[l] * reject_factor(err, ctrl)
                 REJ[l] = True
                 NREJ[l] += 1
 
-    # ---- write the lane results
-    for l in range(L):
-        g = lo + l
-        o_status[g] = ST[l]
-        o_t[g] = T[l]
-        tipv = 0.0
-        for i in range(n):
-            tipv += tipl[i, l] * Y[i, l]
-        for i in range(m):
-            o_y[g, i] = Y[i, l]
-        o_q0f[g] = abs(Y[0, l])
-        o_tipf[g] = abs(tipv)
-        o_q0p[g] = Q0P[l]
-        o_tipp[g] = TIPP[l]
-        o_taup[g] = TAUP[l]
-        o_settle[g] = SET[l]
-        o_nacc[g] = NACC[l]
-        o_nrej[g] = NREJ[l]
-        o_nfev[g] = NFEV[l]
 
-
-@njit(parallel=True, cache=True, error_model="numpy")
-def batch_kernel(
-    chunk,
-    y0,
-    t_end,
-    band,
-    t_coarse,
-    rtol,
-    atol,
-    max_steps,
-    bound,
-    ctrl,
-    Minv2,
-    K2,
-    C2,
-    b2,
-    kq2,
-    kv2,
-    qref2,
-    cm2,
-    kc2,
-    tau02,
-    tip2,
-    o_status,
-    o_t,
-    o_y,
-    o_q0f,
-    o_q0p,
-    o_tipf,
-    o_tipp,
-    o_taup,
-    o_settle,
-    o_nacc,
-    o_nrej,
-    o_nfev,
-    o_coarse,
-):  # pragma: no cover - compiled
-    n_lanes = y0.shape[0]
-    n_chunks = (n_lanes + chunk - 1) // chunk
-    for c in prange(n_chunks):
-        lo = c * chunk
-        L = min(chunk, n_lanes - lo)
-        _run_chunk(
-            lo,
-            L,
-            y0,
-            t_end,
-            band,
-            t_coarse,
-            rtol,
-            atol,
-            max_steps,
-            bound,
-            ctrl,
-            Minv2,
-            K2,
-            C2,
-            b2,
-            kq2,
-            kv2,
-            qref2,
-            cm2,
-            kc2,
-            tau02,
-            tip2,
-            o_status,
-            o_t,
-            o_y,
-            o_q0f,
-            o_q0p,
-            o_tipf,
-            o_tipp,
-            o_taup,
-            o_settle,
-            o_nacc,
-            o_nrej,
-            o_nfev,
-            o_coarse,
-        )
+@njit(cache=True, error_model="numpy")
+def _finish(l, G, ST, T, Y, lin, n, Q0P, TIPP, TAUP, SET, NACC, NREJ, NFEV, O):  # pragma: no cover
+    """Write the results of the trajectory in slot ``l``."""
+    o_status, o_t, o_y, o_q0f, o_q0p, o_tipf, o_tipp, o_taup, o_settle, o_nacc, o_nrej, o_nfev, _ = O
+    g = G[l]
+    o_status[g] = ST[l]
+    o_t[g] = T[l]
+    tipv = 0.0
+    for i in range(n):
+        tipv += lin[5 * n + i, l] * Y[i, l]
+    for i in range(2 * n):
+        o_y[g, i] = Y[i, l]
+    o_q0f[g] = abs(Y[0, l])
+    o_tipf[g] = abs(tipv)
+    o_q0p[g] = Q0P[l]
+    o_tipp[g] = TIPP[l]
+    o_taup[g] = TAUP[l]
+    o_settle[g] = SET[l]
+    o_nacc[g] = NACC[l]
+    o_nrej[g] = NREJ[l]
+    o_nfev[g] = NFEV[l]

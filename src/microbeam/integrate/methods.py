@@ -2,7 +2,10 @@
 
 :data:`METHODS` maps each name of :data:`~microbeam.integrate.options.METHOD_NAMES` to a
 runner ``run(system, y0, s_end, s_save, options) -> EngineResult`` (scipy's registry of
-``OdeSolver`` classes is the model). Every runner honours the same
+``OdeSolver`` classes is the model); the compiled ones run
+:func:`~microbeam.integrate.integrate_rk`, the scipy ones the numpy right-hand side
+:meth:`~microbeam.integrate.PolySystem.rhs_np` (which covers the configuration-dependent mass
+matrix and prescribed hub motions, a user callable included). Every runner honours the same
 :class:`~microbeam.integrate.options.SolverOptions`: tolerances, ``max_steps`` (the scipy
 runners step the solver themselves to count steps) and ``bound`` (tested after every
 accepted step, so a diverging run stops with the samples it reached), and reports the
@@ -16,7 +19,9 @@ from collections.abc import Callable
 import numpy as np
 
 from microbeam.integrate.options import METHOD_NAMES, SolverOptions
-from microbeam.integrate.scalar import EngineResult, integrate_dopri5
+from microbeam.integrate.profile import bounded_states
+from microbeam.integrate.rk_methods import RK_METHODS
+from microbeam.integrate.scalar import EngineResult, integrate_rk
 from microbeam.integrate.status import Status
 from microbeam.integrate.system import PolySystem
 
@@ -27,7 +32,7 @@ Runner = Callable[[PolySystem, np.ndarray, float, np.ndarray, SolverOptions], En
 
 
 def _run_compiled(system, y0, s_end, s_save, options) -> EngineResult:
-    return integrate_dopri5(system, y0, s_end, s_save, options=options)
+    return integrate_rk(system, y0, s_end, s_save, options=options)
 
 
 def _scipy(name: str) -> Runner:
@@ -45,7 +50,8 @@ def _scipy(name: str) -> Runner:
             y_save[idx] = y0
             idx += 1
         status, message, n_steps = None, "", 0
-        if np.max(np.abs(y0)) > options.bound:
+        bounded = bounded_states(system.n, system.profile)
+        if np.max(np.abs(np.asarray(y0)[bounded])) > options.bound:
             status = Status.DIVERGED
         while status is None:
             if n_steps >= options.max_steps:
@@ -66,7 +72,7 @@ def _scipy(name: str) -> Runner:
                 idx = hit
             if not np.all(np.isfinite(solver.y)):
                 status = Status.NONFINITE
-            elif np.max(np.abs(solver.y)) > options.bound:
+            elif np.max(np.abs(solver.y[bounded])) > options.bound:
                 status = Status.DIVERGED
             elif solver.status == "finished":
                 status = Status.SUCCESS
@@ -76,7 +82,7 @@ def _scipy(name: str) -> Runner:
         y_final = np.array(solver.y, dtype=float)
         if not message:
             message = status.message(float(solver.t), s_end, n_accepted=n_steps, max_steps=options.max_steps,
-                                     bound=options.bound, ymax=float(np.abs(y_final).max()),
+                                     bound=options.bound, ymax=float(np.abs(y_final[bounded]).max()),
                                      initial=n_steps == 0)
         return EngineResult(t_save=s_save, y_save=y_save, status=status, message=message, n_valid=n_valid,
                             t_final=float(solver.t), y_final=y_final, n_accepted=n_steps, n_rejected=-1,
@@ -87,7 +93,7 @@ def _scipy(name: str) -> Runner:
 
 #: Registry of integration methods: name -> runner.
 METHODS: dict[str, Runner] = {
-    "dopri5": _run_compiled,
+    **dict.fromkeys(RK_METHODS, _run_compiled),
     "scipy-DOP853": _scipy("DOP853"),
     "scipy-RK45": _scipy("RK45"),
     "scipy-Radau": _scipy("Radau"),

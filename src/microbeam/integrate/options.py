@@ -14,20 +14,27 @@ both engines.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from microbeam.errors import ParameterError
+from microbeam.integrate.rk_methods import RK_METHODS
 from microbeam.integrate.stepsize import PIController
 
-__all__ = ["DEFAULT_OPTIONS", "METHOD_NAMES", "SolverOptions", "check_t_end", "check_times"]
+__all__ = ["DEFAULT_METHOD", "DEFAULT_OPTIONS", "METHOD_NAMES", "SolverOptions", "check_t_end", "check_times"]
 
-#: Integration methods, by name: the compiled engine and the scipy references
-#: (:mod:`microbeam.integrate.methods` implements them).
-METHOD_NAMES: tuple[str, ...] = ("dopri5", "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-LSODA")
+#: Integration methods, by name: the compiled engines (:data:`~microbeam.integrate.rk_methods.RK_METHODS`)
+#: and the scipy references (:mod:`microbeam.integrate.methods` implements them).
+METHOD_NAMES: tuple[str, ...] = (*RK_METHODS, "scipy-DOP853", "scipy-RK45", "scipy-Radau", "scipy-LSODA")
+#: The method of :data:`DEFAULT_OPTIONS`: Dormand–Prince 8(5,3), chosen by measured work at the
+#: default tolerances (rtol 1e-8, atol 1e-10): on the Fig. 3 closed loop it needs 1,358
+#: right-hand-side evaluations where DOPRI5 needs 4,298, for a 2.2x smaller error, and at N = 8
+#: modes as many evaluations (80,330 vs 78,260) for a 4.6x smaller error (docs/benchmarks.md).
+DEFAULT_METHOD = "dop853"
 
 
 def _number(name: str, value: Any) -> float:
@@ -46,7 +53,8 @@ class SolverOptions:
     Parameters
     ----------
     method : str
-        One of :data:`METHOD_NAMES` (default the compiled ``"dopri5"``).
+        One of :data:`METHOD_NAMES` (default :data:`DEFAULT_METHOD`): ``"dopri5"`` and
+        ``"dop853"`` are compiled, the ``"scipy-*"`` ones step :mod:`scipy.integrate`.
     rtol : float
         Relative tolerance, within ``[1e-14, 1e-1]``.
     atol : float
@@ -59,16 +67,17 @@ class SolverOptions:
         is a deflection of 1000 thicknesses (6 beam lengths for Table 1), far outside
         the model's validity, so growth is reported before the cubic stiffness makes the
         equations stiff.
-    controller : PIController
-        Step-size controller constants.
+    controller : PIController, optional
+        Step-size controller constants; None (default) takes the method's own
+        (:attr:`step_controller`).
     """
 
-    method: str = "dopri5"
+    method: str = DEFAULT_METHOD
     rtol: float = 1e-8
     atol: float = 1e-10
     max_steps: int = 1_000_000
     bound: float = 1e3
-    controller: PIController = field(default_factory=PIController)
+    controller: PIController | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHOD_NAMES:
@@ -95,7 +104,7 @@ class SolverOptions:
                 f"bound = {self.bound!r} must be > 0 (it caps max |y_i| of the nondimensional "
                 "state); pass e.g. 1e3, or inf to disable the divergence test."
             )
-        if not isinstance(self.controller, PIController):
+        if self.controller is not None and not isinstance(self.controller, PIController):
             raise ParameterError(
                 f"controller = {self.controller!r} must be a PIController, e.g. PIController(beta=0.04)."
             )
@@ -103,6 +112,18 @@ class SolverOptions:
         object.__setattr__(self, "atol", atol)
         object.__setattr__(self, "max_steps", int(ms))
         object.__setattr__(self, "bound", bound)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the method is one of the compiled engines."""
+        return self.method in RK_METHODS
+
+    @property
+    def step_controller(self) -> PIController:
+        """The controller the engines use: :attr:`controller`, or the method's default."""
+        if self.controller is not None:
+            return self.controller
+        return RK_METHODS[self.method].controller if self.compiled else PIController()
 
     def replace(self, **changes: Any) -> SolverOptions:
         """Copy with some options changed (validated again); ``None`` values are ignored.
@@ -147,17 +168,31 @@ class SolverOptions:
                 f"options must be a SolverOptions, got {type(options).__name__}; e.g. "
                 "SolverOptions(rtol=1e-10)."
             )
-        return (options or DEFAULT_OPTIONS).replace(**overrides)
+        base = options or DEFAULT_OPTIONS
+        given = tuple((k, type(v), v) for k, v in sorted(overrides.items()) if v is not None)
+        if not given:
+            return base
+        try:
+            return _resolved(base, given)  # the options are frozen: validate a combination once
+        except TypeError:  # an unhashable override value: validate it every time
+            return base.replace(**{k: v for k, _, v in given})
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (dataset attributes, store metadata)."""
         return {"method": self.method, "rtol": self.rtol, "atol": self.atol,
                 "max_steps": self.max_steps, "bound": self.bound,
-                "controller": self.controller.to_dict()}
+                "controller": self.step_controller.to_dict()}
 
 
 #: The defaults of every integration in the package.
 DEFAULT_OPTIONS = SolverOptions()
+
+
+@lru_cache(maxsize=256)
+def _resolved(base: SolverOptions, given: tuple) -> SolverOptions:
+    """``base`` with the ``(name, type, value)`` overrides ``given``, cached (front ends resolve the same
+    options on every call; the type is in the key so that ``True`` is not taken for ``1``)."""
+    return base.replace(**{k: v for k, _, v in given})
 
 
 def check_t_end(t_end: Any, name: str = "t_end") -> float:

@@ -22,20 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import lru_cache
 
 import numpy as np
-from numba import njit
+from numba.extending import register_jitable
 
 from microbeam.errors import ParameterError
 
-__all__ = [
-    "CONTROLLER_FIELDS",
-    "PIController",
-    "accept_factor",
-    "initial_step",
-    "initial_step_trial",
-    "reject_factor",
-]
+__all__ = ["CONTROLLER_FIELDS", "PIController"]  # and the compiled actions accept_factor, ... below
 
 
 @dataclass(frozen=True)
@@ -94,8 +88,8 @@ class PIController:
             raise ParameterError(f"PIController.stretch = {self.stretch!r} must be >= 1 (1: no stretching).")
 
     def as_array(self) -> np.ndarray:
-        """The constants in the order of :data:`CONTROLLER_FIELDS`, for the compiled kernels."""
-        return np.array([getattr(self, name) for name in CONTROLLER_FIELDS], dtype=np.float64)
+        """The constants in the order of :data:`CONTROLLER_FIELDS`, for the compiled kernels (read-only)."""
+        return _as_array(self)
 
     def to_dict(self) -> dict[str, float]:
         """Plain dict of the constants (for dataset attributes)."""
@@ -106,32 +100,44 @@ class PIController:
 CONTROLLER_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(PIController))
 
 
+@lru_cache(maxsize=64)
+def _as_array(c: PIController) -> np.ndarray:
+    """:meth:`PIController.as_array`, built once per controller (controllers are frozen)."""
+    out = np.array([getattr(c, name) for name in CONTROLLER_FIELDS], dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
 # ------------------------------------------------------------------------------------------
-# the controller's actions, compiled (shared by every adaptive kernel); ``c`` = as_array()
+# the controller's actions, compiled into every adaptive kernel (CPU and CUDA); ``c`` = as_array()
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@register_jitable
 def accept_factor(err, err_prev, rejected_before, c):  # pragma: no cover - compiled
     """Step-size factor after an accepted step (PI controller); ``c`` = :meth:`PIController.as_array`."""
     if err == 0.0:
         factor = c[2]
     else:
-        # = safety * err**(-alpha) * err_prev**beta with one exp and two logs (cheaper than two pows)
-        factor = c[0] * math.exp(c[4] * math.log(err_prev) - c[3] * math.log(err))
+        # = safety * err**(-alpha) * err_prev**beta with one exp and two logs (cheaper than two pows);
+        # beta = 0 (DOP853's I controller) drops the term 0 * log(err_prev) = 0: the same bits
+        lg = -c[3] * math.log(err)
+        if c[4] != 0.0:
+            lg = c[4] * math.log(err_prev) + lg
+        factor = c[0] * math.exp(lg)
         factor = min(c[2], max(c[1], factor))
     if rejected_before:
         factor = min(1.0, factor)
     return factor
 
 
-@njit(cache=True, error_model="numpy")
+@register_jitable
 def reject_factor(err, c):  # pragma: no cover - compiled
     """Step-size factor after a rejected step (I controller)."""
     return max(c[1], c[0] * err ** (-c[5]))
 
 
-@njit(cache=True, error_model="numpy")
+@register_jitable
 def initial_step_trial(d0, d1, t_end):  # pragma: no cover - compiled
     """First trial step of Hairer's algorithm (``h0`` of scipy's ``select_initial_step``)."""
     if d0 < 1e-5 or d1 < 1e-5:
@@ -141,7 +147,7 @@ def initial_step_trial(d0, d1, t_end):  # pragma: no cover - compiled
     return min(h0, t_end)
 
 
-@njit(cache=True, error_model="numpy")
+@register_jitable
 def initial_step(h0, d1, d2, t_end, order):  # pragma: no cover - compiled
     """Initial step of Hairer's algorithm from two derivative estimates (``order``: estimator's + 1)."""
     if d1 <= 1e-15 and d2 <= 1e-15:

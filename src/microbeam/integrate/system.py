@@ -1,13 +1,15 @@
 """The one system type of the engines: a polynomial closed loop, single or batched (nondimensional).
 
 :class:`PolySystem` holds the arrays of the vector field of :mod:`microbeam.integrate.rhs`
-for one closed loop or for ``B`` of them stacked along a leading batch axis. The scalar
-engine (:func:`~microbeam.integrate.integrate_dopri5`) takes an unbatched system, the
-lane-batched engine (:func:`~microbeam.integrate.integrate_batch`) a batched one, and the
-linearisation about the set point (:meth:`PolySystem.state_matrix`) works on both.
+for one closed loop or ``B`` of them along a leading batch axis: the scalar and GPU engines
+take one, the lane-batched engine a batch, the linearisation (:meth:`PolySystem.state_matrix`) both.
 
 Field shapes, for ``n`` coordinates: ``Minv``, ``K`` ``(n, n)``; ``C`` ``(n, n, n, n)``;
-``b``, ``kq``, ``kv``, ``qref``, ``cm``, ``tip`` ``(n,)``; ``kc``, ``tau0`` scalars. A batched
+``b``, ``kq``, ``kv``, ``qref``, ``cm``, ``tip`` ``(n,)``; ``kc``, ``tau0`` scalars. The optional
+fields of a configuration-dependent mass matrix (``N = n - 1`` modes): ``M0``, ``Kc`` ``(N, N)``,
+``mb`` ``(N,)``, ``J0`` scalar, ``Ct`` ``(N, N, N)``, ``Et``, ``Z`` ``(N, N, N, N)`` and the switches
+``alpha``, ``beta`` in {0, 1} (equations in :func:`~microbeam.integrate.rhs.rhs_full_np`); an
+optional :class:`~microbeam.integrate.profile.HubProfile` prescribes the hub motion. A batched
 system has a leading axis ``B`` on some fields; a field given without it (or with a batch
 axis of length 1) is shared by every lane and stored as a zero-stride broadcast view, which
 costs no memory. C-contiguous float64 inputs are not copied (large sweeps would double their
@@ -17,6 +19,7 @@ memory), so do not modify them afterwards.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -25,56 +28,28 @@ from numpy.typing import ArrayLike
 from microbeam.batch import take_value
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.integrate.rhs import rhs_np, torque_np
+from microbeam.integrate.linear import state_matrix
+from microbeam.integrate.profile import HubProfile
+from microbeam.integrate.rhs import rhs_full_np, rhs_np, torque_np
+from microbeam.integrate.system_pack import (
+    BASE_NAMES,
+    INERT_NAMES,
+    as_float_array,
+    check_finite,
+    check_mass,
+    check_switches,
+    field_hint,
+    inertia_defaults,
+    lane_shapes,
+    pack_rows,
+)
 
 __all__ = ["PolyParams", "PolySystem"]
 
 #: The parameters in the argument order of the compiled :func:`~microbeam.integrate.rhs.rhs`.
 PolyParams = tuple
 
-_NAMES = ("Minv", "K", "C", "b", "kq", "kv", "qref", "cm", "kc", "tau0", "tip")
-
-
-def _lane_shapes(n: int) -> dict[str, tuple[int, ...]]:
-    mat, vec = (n, n), (n,)
-    return {"Minv": mat, "K": mat, "C": (n, n, n, n), "b": vec, "kq": vec, "kv": vec, "qref": vec,
-            "cm": vec, "kc": (), "tau0": (), "tip": vec}
-
-
-def _hint(name: str, n: int) -> str:
-    return {
-        "Minv": f"the (n, n) = ({n}, {n}) inverse mass matrix",
-        "K": f"the (n, n) = ({n}, {n}) stiffness matrix",
-        "C": f"the (n, n, n, n) cubic stiffness tensor with n = {n}",
-    }.get(name, f"a vector of length n = {n}" if name not in ("kc", "tau0") else "a float")
-
-
-def _as_float_array(name: str, value: Any, hint: str) -> np.ndarray:
-    if isinstance(value, bool):
-        raise ParameterError(f"{name} = {value!r} is a boolean; pass {hint}.")
-    try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(
-            f"{name} = {value!r} cannot be converted to a float64 array; pass {hint}."
-        ) from exc
-
-
-def _check_finite(name: str, arr: np.ndarray, batched: bool) -> None:
-    if np.all(np.isfinite(arr)):
-        return
-    bad = tuple(np.argwhere(~np.isfinite(arr))[0])
-    if batched:
-        raise ParameterError(
-            f"{name} contains a non-finite entry in lane {bad[0]}; every parameter must be "
-            "finite, so replace NaN/inf by a finite value."
-        )
-    if arr.ndim == 0:
-        raise ParameterError(f"{name} = {float(arr)} must be finite; pass a finite float.")
-    raise ParameterError(
-        f"{name} contains a non-finite entry ({arr[bad]} at index {bad}); every parameter must be "
-        "finite, so replace NaN/inf by a finite value."
-    )
+_NAMES = BASE_NAMES
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,6 +76,16 @@ class PolySystem:
         Cubic feedback gain and torque offset.
     tip : array_like, shape (n,) or (B, n), optional
         Tip-deflection row (tip deflection ``= tip @ q``); default zeros.
+    M0, mb, J0, Kc, Ct, Et, Z : array_like, optional
+        Configuration-dependent mass matrix and inertial tensors (module docstring); default
+        None, the constant mass ``Minv^-1``. ``M0``, ``mb``, ``J0`` come together; the
+        others default to zeros. With ``alpha = beta = 0`` the constant blocks must equal
+        ``Minv^-1`` and the engines use ``Minv``.
+    alpha, beta : {0, 1}, optional
+        Switches of the centrifugal (``alpha``) and foreshortening (``beta``) terms:
+        ``(0, 0)`` constant mass (``paper``), ``(1, 0)`` conventional, ``(1, 1)`` full.
+    profile : HubProfile, optional
+        Prescribed hub motion (the hub row is then not integrated and no feedback acts).
 
     Raises
     ------
@@ -120,23 +105,37 @@ class PolySystem:
     kc: Any
     tau0: Any
     tip: Any = None
+    M0: Any = None
+    mb: Any = None
+    J0: Any = None
+    Kc: Any = None
+    Ct: Any = None
+    Et: Any = None
+    Z: Any = None
+    alpha: Any = 0
+    beta: Any = 0
+    profile: HubProfile | None = None
 
     def __post_init__(self) -> None:
-        minv = _as_float_array("Minv", self.Minv, "the inverse mass matrix")
+        minv = as_float_array("Minv", self.Minv, "the inverse mass matrix")
         if minv.ndim not in (2, 3) or minv.shape[-1] != minv.shape[-2] or minv.shape[-1] < 1:
             raise ParameterError(
                 f"Minv has shape {minv.shape} but a square (n, n) matrix (or a (B, n, n) stack) with "
                 "n >= 1 is required; pass the inverse mass matrix of the n generalised coordinates."
             )
         n = minv.shape[-1]
-        shapes = _lane_shapes(n)
+        shapes = lane_shapes(n)
         raw = {f.name: getattr(self, f.name) for f in fields(self)}
         if raw["tip"] is None:
             raw["tip"] = np.zeros(n)
+        alpha, beta = check_switches(self.alpha, self.beta, self.profile)
+        object.__setattr__(self, "alpha", alpha)
+        object.__setattr__(self, "beta", beta)
+        names = _NAMES + inertia_defaults(raw, n, bool(self.alpha or self.beta), self.profile is not None)
         arrays: dict[str, np.ndarray] = {}
         batched = False
-        for name in _NAMES:
-            arr = _as_float_array(name, raw[name], _hint(name, n))
+        for name in names:
+            arr = as_float_array(name, raw[name], field_hint(name, n))
             lane = shapes[name]
             if arr.shape == lane:
                 pass
@@ -145,7 +144,7 @@ class PolySystem:
             else:
                 raise ParameterError(
                     f"{name} has shape {arr.shape} but shape {lane} (or (B, *{lane}) for a batch) is "
-                    f"required; pass {_hint(name, n)}."
+                    f"required; pass {field_hint(name, n)}."
                 )
             arrays[name] = arr
         lengths = {k: a.shape[0] for k, a in arrays.items() if a.ndim == len(shapes[k]) + 1}
@@ -159,7 +158,7 @@ class PolySystem:
         batch = sizes.pop() if sizes else 1
         for name, arr in arrays.items():
             lane_batched = arr.ndim == len(shapes[name]) + 1
-            _check_finite(name, arr, lane_batched)
+            check_finite(name, arr, lane_batched)
             if batched:
                 if not lane_batched:
                     arr = arr[np.newaxis]
@@ -173,6 +172,14 @@ class PolySystem:
                 if out.ndim:
                     out.setflags(write=False)
             object.__setattr__(self, name, out if out.ndim or batched else float(out))
+        if self.profile is not None and np.ndim(self.profile.params) == 2 and \
+                self.profile.params.shape[0] != (batch if batched else 0):
+            raise ParameterError(
+                f"the hub profile has {self.profile.params.shape[0]} rows of parameters but the system has "
+                f"{batch if batched else 1} lane(s); give one row per lane or one shared row."
+            )
+        if self.M0 is not None:
+            check_mass(self.Minv, self.M0, self.mb, self.J0)
 
     # ------------------------------------------------------------------------------------
     @property
@@ -195,8 +202,7 @@ class PolySystem:
         """Number of lanes ``B`` (1 for an unbatched system)."""
         return int(np.prod(self.batch_shape, dtype=np.int64))
 
-    def __len__(self) -> int:
-        return self.batch_size
+    __len__ = batch_size.fget
 
     def _require_single(self, what: str) -> None:
         if self.batch_shape:
@@ -231,7 +237,24 @@ class PolySystem:
         """
         if not self.batch_shape:
             raise ParameterError("lane() needs a batched system; this one is a single closed loop.")
-        return PolySystem(**{name: np.asarray(getattr(self, name))[i] for name in _NAMES})
+        return PolySystem(**{name: np.asarray(getattr(self, name))[i] for name in self._field_names()},
+                          **self._switches(None if self.profile is None else self.profile.lane(i)))
+
+    def _field_names(self) -> tuple[str, ...]:
+        return BASE_NAMES + INERT_NAMES if self.M0 is not None else _NAMES
+
+    def _switches(self, profile: HubProfile | None) -> dict[str, Any]:
+        return {"alpha": self.alpha, "beta": self.beta, "profile": profile}
+
+    @property
+    def variable_mass(self) -> bool:
+        """Whether the mass matrix depends on the configuration (``alpha`` or ``beta`` is 1)."""
+        return bool(self.alpha or self.beta)
+
+    @property
+    def constant_mass(self) -> bool:
+        """Whether the engines integrate ``v' = Minv f`` (no variable mass, no prescribed hub)."""
+        return not self.variable_mass and self.profile is None
 
     def take(self, index: ArrayLike) -> PolySystem:
         """The lanes ``index`` of a batch (shared fields stay shared, without copies).
@@ -251,15 +274,17 @@ class PolySystem:
         idx = np.asarray(index, dtype=np.int64).reshape(-1)
         one_lane = idx.size > 0 and bool(np.all(idx == idx[0]))  # every lane the same: share it
         out = {}
-        for name in _NAMES:
+        for name in self._field_names():
             a = np.asarray(getattr(self, name))
-            if name in ("kc", "tau0"):  # always indexed (cheap), so the result stays a batch
+            if a.ndim == 0:
+                out[name] = float(a)
+            elif name in ("kc", "tau0"):  # always indexed (cheap), so the result stays a batch
                 out[name] = take_value(a, idx)
             elif one_lane or (a.strides[0] == 0 and a.shape[0] > 1):
                 out[name] = a[idx[0]] if one_lane else a[0]  # one lane, broadcast without copies
             else:
                 out[name] = take_value(a, idx)
-        return PolySystem(**out)
+        return PolySystem(**out, **self._switches(None if self.profile is None else self.profile.take(idx)))
 
     @classmethod
     def stack(
@@ -289,34 +314,43 @@ class PolySystem:
             )
         for s in systems:
             s._require_single("stack()")
-        fields_ = {name: np.stack([np.asarray(getattr(s, name)) for s in systems]) for name in _NAMES}
+        first = systems[0]
+        kinds = {(s.M0 is None, s.alpha, s.beta, s.profile and s.profile.kind) for s in systems}
+        if len(kinds) != 1:
+            raise ParameterError(
+                "the systems differ in their mass model or hub profile; stack only systems with the "
+                "same alpha, beta and profile kind (with or without M0)."
+            )
+        fields_ = {name: np.stack([np.asarray(getattr(s, name)) for s in systems])
+                   for name in first._field_names()}
         if tip is not None:
             fields_["tip"] = tip
-        return cls(**fields_)
+        profile = first.profile
+        if profile is not None and profile.compiled:
+            profile = HubProfile(profile.kind, np.stack([s.profile.params for s in systems]))
+        return cls(**fields_, **first._switches(profile))
 
-    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
-        """Fields as read-only C-contiguous 2-D arrays ``(B or 1, size)`` for the batched kernel.
+    @cached_property
+    def packed(self) -> tuple:
+        """The system packed for the compiled kernels (:func:`~microbeam.integrate.system_pack.pack_rows`).
 
-        A field shared by every lane (a zero-stride view) is passed once, as one row.
+        Every float field is ``(B or 1, size)`` (one row when shared by every lane, so that a
+        large shared tensor is stored once); computed once per system.
 
         Returns
         -------
-        tuple of numpy.ndarray
-            In the order ``Minv, K, C, b, kq, kv, qref, cm, kc, tau0, tip``.
+        tuple
+            ``(ints, Minv, K, lin, cmat, monos, pairs, inert, prof)``.
         """
-        out = []
-        for name in _NAMES:
-            arr = np.asarray(getattr(self, name))
-            if not self.batch_shape:
-                arr = arr[np.newaxis]
-            if arr.shape[0] > 1 and arr.strides[0] == 0:
-                arr = arr[:1]
-            flat = np.ascontiguousarray(arr).reshape(arr.shape[0], -1)
-            if flat.flags.writeable:
-                flat = flat.view()
-                flat.setflags(write=False)
-            out.append(flat)
-        return tuple(out)
+        if self.profile is not None and not self.profile.compiled:
+            raise ParameterError(
+                "a callable hub profile runs with the scipy methods only; pass method='scipy-DOP853' "
+                "(or another scipy method), or use a coded HubProfile (constant_rate, spin_up, slew)."
+            )
+        out = pack_rows(self)
+        for a in out:
+            a.setflags(write=False)
+        return out
 
     # ------------------------------------------------------------------------------------
     def rhs_np(self, t: float, y: ArrayLike) -> np.ndarray:
@@ -325,7 +359,7 @@ class PolySystem:
         Parameters
         ----------
         t : float
-            Nondimensional time (unused: the system is autonomous).
+            Nondimensional time (used by a prescribed hub motion only).
         y : array_like, shape (2n,)
             State ``[q, v]``.
 
@@ -334,7 +368,9 @@ class PolySystem:
         ndarray, shape (2n,)
             ``y'`` (derivative with respect to nondimensional time).
         """
-        return rhs_np(y, self.params())
+        if self.constant_mass:
+            return rhs_np(y, self.params())
+        return rhs_full_np(t, y, self)[0]
 
     def torque_np(self, Y: ArrayLike) -> np.ndarray | float:
         """Torque of one state or of a stack of states (:func:`~microbeam.integrate.rhs.torque_np`).
@@ -354,42 +390,11 @@ class PolySystem:
     def state_matrix(self) -> np.ndarray:
         """Jacobian of the vector field at the set point ``q = qref, v = 0`` (single or batched).
 
-        The linear part of the cubic feedback about a nonzero set point is kept
-        (``kq + 3 kc (cm.qref)^2 cm``), as is the tangent stiffness of the cubic tensor.
+        See :func:`microbeam.integrate.linear.state_matrix` (constant-mass systems).
 
         Returns
         -------
         numpy.ndarray
             ``(..., 2n, 2n)`` nondimensional state matrices.
-
-        Raises
-        ------
-        ParameterError
-            If the set point is not an equilibrium (then a linearisation about it says
-            nothing about stability).
         """
-        n = self.n
-        Minv, K, C, b = (np.asarray(getattr(self, k)) for k in ("Minv", "K", "C", "b"))
-        kq, kv, q, cm = (np.asarray(getattr(self, k)) for k in ("kq", "kv", "qref", "cm"))
-        kc, tau0 = np.asarray(self.kc)[..., None], np.asarray(self.tau0)[..., None]
-        s = np.sum(cm * q, axis=-1, keepdims=True)
-        cubic = np.einsum("...rstu,...s,...t,...u->...r", C, q, q, q)
-        force = b * (kc * s**3 + tau0) - np.einsum("...rs,...s->...r", K, q) - cubic
-        residual = np.einsum("...rs,...s->...r", Minv, force)
-        scale = 1.0 + np.max(np.abs(q), axis=-1)
-        bad = np.max(np.abs(residual), axis=-1) > 1e-12 * scale
-        if np.any(bad):
-            i = np.unravel_index(int(np.argmax(bad)), np.shape(bad)) if np.ndim(bad) else ()
-            raise ParameterError(
-                f"The set point qref = {q[i].tolist()} is not an equilibrium of the closed loop "
-                f"(acceleration {residual[i].tolist()} there); use a feedback law whose set point has "
-                "zero deflection and no net torque."
-            )
-        dcubic = 3.0 * np.einsum("...rstu,...t,...u->...rs", C, q, q)  # C symmetric in (s, t, u)
-        kq_eff = kq + 3.0 * kc * s**2 * cm
-        shape = (*np.broadcast_shapes(Minv.shape[:-2], kq.shape[:-1]), 2 * n, 2 * n)
-        a = np.zeros(shape)
-        a[..., :n, n:] = np.eye(n)
-        a[..., n:, :n] = Minv @ (b[..., :, None] * kq_eff[..., None, :] - K - dcubic)
-        a[..., n:, n:] = Minv @ (b[..., :, None] * kv[..., None, :])
-        return a
+        return state_matrix(self)
