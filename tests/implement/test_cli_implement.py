@@ -1,0 +1,152 @@
+"""The ``microbeam implement`` command: JSON keys, the three modes, files, and its one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+import xarray as xr
+
+
+def test_real_process(tmp_path):
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "microbeam",
+            "implement",
+            "--fs",
+            "2e6",
+            "--delay-samples",
+            "1",
+            "--tau-max",
+            "1e-10",
+            "--t-end",
+            "1e-3",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["stable"] is True and d["status"] == "success"
+    assert d["spectral_radius"] == pytest.approx(0.9993483, abs=1e-7)
+    assert d["min_sample_rate_hz"] == pytest.approx(967.53e3, rel=2e-4, abs=0)
+    assert (
+        d["sample_rate_hz"] == 2e6 and d["delay_s"] == 5e-7 and d["seed"] == 0 and d["tau_max_N_m"] == 1e-10
+    )
+    assert "rms_tip_deflection_m" not in d  # no noise given
+
+
+def test_find_min_rate_prints_the_rate_alone(run_json):
+    assert run_json("implement", "--find-min-rate", "--delay-samples", "1") == {
+        "min_sample_rate_hz": pytest.approx(967.53e3, rel=2e-4, abs=0)
+    }
+    rate = run_json("implement", "--find-min-rate")["min_sample_rate_hz"]
+    assert rate == pytest.approx(317.03e3, rel=2e-4, abs=0)
+
+
+def test_noise_observer_and_files(run_json, tmp_path):
+    nc, png = tmp_path / "run.nc", tmp_path / "run.png"
+    d = run_json(
+        "implement",
+        "--fs",
+        "2e6",
+        "--delay",
+        "5e-7",
+        "--observer",
+        "kalman",
+        "--sensors",
+        "hub,tip",
+        "--noise",
+        "default",
+        "--t-end",
+        "5e-4",
+        "--out",
+        nc,
+        "--plot",
+        png,
+    )
+    assert d["rms_tip_deflection_m"] == pytest.approx(5.148e-10, rel=1e-3, abs=0)
+    assert d["rms_torque_N_m"] == pytest.approx(9.857e-14, rel=1e-3, abs=0)
+    assert d["sensors"] == ["hub", "tip"] and d["observer"] == "kalman" and d["noise"]["tip"] == 1e-13
+    assert png.stat().st_size > 0
+    with xr.open_dataset(nc) as ds:
+        assert ds.attrs["observer"] == "kalman" and ds.attrs["seed"] == 0 and "measurement" in ds
+
+
+def test_map_writes_the_dataset_and_figure(run_json, tmp_path):
+    nc, png = tmp_path / "map.nc", tmp_path / "map.png"
+    d = run_json(
+        "implement",
+        "--map",
+        "--fs",
+        "2e5",
+        "4e6",
+        "5",
+        "--delay-samples",
+        "0",
+        "1",
+        "2",
+        "--out",
+        nc,
+        "--plot",
+        png,
+    )
+    assert d["min_sample_rate_hz"] == pytest.approx([317.03e3, 967.53e3], rel=2e-4, abs=0)
+    with xr.open_dataset(nc) as ds:
+        assert ds.spectral_radius.shape == (5, 2) and ds.attrs["delay_unit"] == "samples"
+    assert png.stat().st_size > 0
+    d = run_json("implement", "--map", "--delay", "0", "1e-6", "2", "--fs", "2e5", "4e6", "3")
+    assert d["delay_unit"] == "s" and len(d["min_sample_rate_hz"]) == 2
+
+
+def test_a_diverging_run_exits_4(run, one_line_error):
+    code, out, err = run("implement", "--fs", "2e4", "--t-end", "2e-2", "--json")
+    assert code == 4
+    d = json.loads(out)
+    assert d["stable"] is False and d["status"] == "diverged" and d["spectral_radius"] > 4
+    one_line_error(err)
+    assert "diverged" in err
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["implement"], "--fs is required"),
+        (["implement", "--fs", "2e6", "7"], "unexpected values '7'"),
+        (["implement", "--fs", "fast"], "--fs 'fast' is not a number"),
+        (
+            ["implement", "--fs", "2e6", "--delay", "1e-7", "--delay-samples", "1"],
+            "--delay and --delay-samples",
+        ),
+        (["implement", "--map", "--fs", "1e5", "1e6"], "--map takes LO HI N after each of --fs"),
+        (["implement", "--map", "--fs", "1e6", "1e5", "3"], "must be LO <= HI and a whole number N >= 1"),
+        (["implement", "--map", "--delay", "0", "1e-6", "3"], "--map needs --fs LO HI N"),
+        (["implement", "--find-min-rate", "--map", "--fs", "1e5", "1e6", "3"], "two modes"),
+        (["implement", "--fs", "2e6", "--plot", "p.jpg"], "--plot 'p.jpg' has suffix '.jpg'"),
+        (["implement", "--fs", "2e6", "--out", "r.zarr"], "--out 'r.zarr' has suffix '.zarr'"),
+        (["implement", "--fs", "2e6", "--noise", "tip"], "noise spec item 'tip' is not KEY=VALUE"),
+        (["implement", "--fs", "2e6", "--noise", "default"], "observer = 'none' reads the exact state"),
+        (
+            ["implement", "--fs", "2e6", "--observer", "kalman", "--sensors", "tip"],
+            "needs the hub-angle sensor",
+        ),
+        (["implement", "--fs", "2e6", "--monte-carlo", "5"], "a Monte Carlo check needs noise"),
+        (["implement", "--fs", "2e6", "--tau-max", "-1"], "tau_max = -1.0 must be finite and > 0"),
+        (["implement", "--find-min-rate", "--out", "r.nc"], "is not written by --find-min-rate"),
+        (["implement", "--map", "--fs", "1e5", "1e6", "3", "--monte-carlo", "5"], "not with --map"),
+        (
+            ["implement", "--fs", "2e6", "--observer", "luenberger", "--sensors", "hub,tip,root-strain"],
+            "the 3 outputs have rank 2",
+        ),
+    ],
+)
+def test_errors_are_one_line(cli_error, args, fragment):
+    cli_error(args, 2, fragment)
