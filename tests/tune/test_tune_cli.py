@@ -1,0 +1,139 @@
+"""``microbeam tune``: a real process, the JSON contract (``--gains-file``), the figure and the errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from microbeam.control.gains import load_gains_file
+
+QUICK = ("--maxiter", "5", "--restarts", "1")
+
+
+def test_tune_in_a_real_process_feeds_the_gains_file(tmp_path, repo_root):
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "microbeam",
+            "tune",
+            "--uncertainty",
+            "length=-0.1:0.1",
+            "--seed",
+            "3",
+            *QUICK,
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=repo_root,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    for key in (
+        "gains",
+        "gains_si",
+        "worst_case_decay_rate_1_s",
+        "worst_case_point",
+        "nonlinear_confirmation",
+        "conditions",
+        "evaluations",
+        "seconds",
+    ):
+        assert key in out, key
+    assert set(out["gains"]) == {"abar", "epsbar", "omegabar"}
+    assert set(out["gains_si"]) == {"a1", "a2", "a3", "eps", "omega"}
+    assert set(out["worst_case_point"]) == {"length"}
+    assert out["nonlinear_confirmation"]["verdict"] == "confirmed"
+    assert {c["name"] for c in out["conditions"]} >= {"eq22", "eq26_D"}
+    assert out["worst_case_decay_rate_1_s"] > 0 > out["defaults"]["worst_case_decay_rate_1_s"]
+    path = tmp_path / "tuned.json"
+    path.write_text(proc.stdout, encoding="utf-8")
+    g = load_gains_file(path)
+    assert list(g.abar) == out["gains"]["abar"] and g.epsbar == out["gains"]["epsbar"]
+
+
+def test_tune_prints_the_certificate_and_the_closing_note(run):
+    code, out, err = run("tune", "--uncertainty", "length=-0.1:0.1", *QUICK)
+    assert code == 0, err
+    assert "Certificate over length=-0.1:0.1" in out and "vertices" in out and "local" in out
+    assert "Closing note: the tuned gains are stable over the whole set" in " ".join(out.split())
+    assert "nominal decay rate of 2363.88 1/s" in " ".join(out.split())
+
+
+def test_tune_writes_the_pareto_figure_and_compares_designs_on_n_modes(run_json, tmp_path):
+    plot = tmp_path / "pareto.png"
+    out = run_json(
+        "tune",
+        "--uncertainty",
+        "length=0.02",
+        "--modes",
+        "2",
+        "--plot",
+        str(plot),
+        "--maxiter",
+        "3",
+        "--restarts",
+        "1",
+    )
+    assert plot.stat().st_size > 10_000 and out["plot"] == str(plot)
+    assert len(out["pareto"]["scales"]) == 4
+    names = [d["name"] for d in out["comparison"]["designs"]]
+    assert names == ["one-mode CL (default gains)", "tuned paper CL", "LQR (Q = I, R = 1)"]
+    assert out["n_modes_plant"] == 2 and out["n_modes_design"] == 1
+
+
+def test_tune_nmode_family(run_json):
+    out = run_json(
+        "tune",
+        "--uncertainty",
+        "length=0.02",
+        "--modes",
+        "2",
+        "--design-modes",
+        "2",
+        "--max-gain",
+        "20",
+        "--bounds",
+        "sigmabar=-5:5",
+        *QUICK,
+    )
+    assert out["family"] == "nmode" and set(out["gains"]) == {
+        "kappabar",
+        "sigmabar",
+        "betabar",
+        "epsbar",
+        "omegabar",
+    }
+    assert out["search_space"]["bounds"]["sigmabar"] == [-5.0, 5.0]
+    assert {c["name"] for c in out["conditions"]} == {"nmode_eps", "nmode_kappa", "nmode_beta", "nmode_Delta"}
+
+
+@pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (("--uncertainty", "lenght=0.1"), ("Unknown uncertain parameter 'lenght'",)),
+        (("--uncertainty", "length=0.1", "--objective", "size"), ("--objective size needs --min-decay",)),
+        (("--uncertainty", "length=0.1", "--plot", "x.gif"), ("--plot 'x.gif' has suffix '.gif'",)),
+        (
+            ("--uncertainty", "length=0.1", "--bounds", "epsbar"),
+            ("--bounds item 'epsbar' must be NAME=LO:HI",),
+        ),
+        (("--uncertainty", "length=0.1", "--design-modes", "0"), ("--design-modes 0 must be >= 1",)),
+        (
+            ("--uncertainty", "length=0.1", "--min-damping", "2"),
+            ("min_damping_ratio = 2.0 must lie in (0, 1)",),
+        ),
+    ],
+)
+def test_tune_errors_are_one_line(cli_error, args, fragments):
+    cli_error(("tune", *args), 2, *fragments)
+
+
+def test_tune_without_uncertainty_is_a_usage_error(cli_error):
+    cli_error(("tune",), 2, "--uncertainty")
