@@ -46,7 +46,8 @@ class Plant(Batched):
 
     @classmethod
     def from_device(cls, device: Device = TABLE1, n_modes: int = 1, theory: str = "paper", *,
-                    kinetics: str = "paper", nonlinearity: str = "stretching") -> Plant:
+                    kinetics: str = "paper", nonlinearity: str = "stretching",
+                    clamp: str = "natural") -> Plant:
         """Nominal plant of a device.
 
         Parameters
@@ -61,13 +62,16 @@ class Plant(Batched):
             Kinetic energy: ``paper`` (eq. 2), ``conventional`` or ``full`` (:mod:`microbeam.kinetics`).
         nonlinearity : str
             ``stretching`` (eq. 1), ``inextensible`` or ``linear``.
+        clamp : str
+            Clamp condition of the ``strain-gradient`` theory: ``natural`` or ``kong``
+            (:mod:`microbeam.basis`).
 
         Returns
         -------
         Plant
             The plant.
         """
-        options = {"kinetics": kinetics, "nonlinearity": nonlinearity}
+        options = {"kinetics": kinetics, "nonlinearity": nonlinearity, "clamp": clamp}
         return cls(model=HubBeamModel.from_device(device, n_modes, theory, **options), nominal=device)
 
     @classmethod

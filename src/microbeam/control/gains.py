@@ -22,10 +22,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from microbeam.batch import Batched, scalar_or_array
+from microbeam.display import HtmlRepr
 from microbeam.errors import ParameterError
 from microbeam.model import HubBeamModel
 
-__all__ = ["DEFAULT_GAINS", "GAIN_NAMES", "Gains", "GainsSI", "load_gains_file", "require_one_mode"]
+__all__ = ["DEFAULT_GAINS", "GAIN_NAMES", "Gains", "GainsSI", "check_damping_gain", "check_gain",
+           "load_gains_file",
+           "require_one_mode"]
 
 
 @dataclass(frozen=True)
@@ -58,7 +61,7 @@ class GainsSI(Batched):
 
 
 @dataclass(frozen=True)
-class Gains(Batched):
+class Gains(Batched, HtmlRepr):
     """Normalised controlled-Lagrangian gains (see the module docstring).
 
     Parameters
@@ -84,14 +87,8 @@ class Gains(Batched):
                 f"abar = {self.abar!r} has {len(abar)} entries; give three (abar1, abar2, abar3)."
             )
         object.__setattr__(self, "abar", tuple(_gain("abar", a, self.abar) for a in abar))
-        for name in ("epsbar", "omegabar"):
-            object.__setattr__(self, name, _gain(name, getattr(self, name), getattr(self, name)))
-        if np.any(np.asarray(self.omegabar) < 0):
-            bad = float(np.min(self.omegabar))
-            raise ParameterError(
-                f"omegabar = {bad!r} must be >= 0: eq. (14) needs omega > 0 for damping "
-                f"injection (0 switches it off)."
-            )
+        object.__setattr__(self, "epsbar", _gain("epsbar", self.epsbar, self.epsbar))
+        object.__setattr__(self, "omegabar", check_damping_gain(self.omegabar))
 
     def to_si(self, model: HubBeamModel) -> GainsSI:
         """Convert to SI on a design model (the normalisation of the module docstring).
@@ -195,7 +192,7 @@ class Gains(Batched):
 
 
 def require_one_mode(model: HubBeamModel, what: str) -> None:
-    """Raise :class:`ParameterError` unless ``model`` is the one-mode model of eq. (4).
+    """Raise :class:`ParameterError` unless ``model`` is the one-mode model of eqs. (2)–(4).
 
     Parameters
     ----------
@@ -214,6 +211,12 @@ def require_one_mode(model: HubBeamModel, what: str) -> None:
             f"{what} is derived for the one-mode model of eq. (4), but the design model has "
             f"n_modes = {model.n_modes}; design on HubBeamModel.from_device(..., n_modes=1) and "
             f"simulate it on a plant with more modes to study spillover."
+        )
+    if model.kinetics != "paper":
+        raise ParameterError(
+            f"{what} is derived for the paper's kinetic energy (eq. 2: a constant mass matrix), but the "
+            f"design model has kinetics = {model.kinetics!r}; design on HubBeamModel.from_device(..., "
+            f"kinetics='paper') and judge the controller on the {model.kinetics!r} plant."
         )
 
 
@@ -265,6 +268,59 @@ def load_gains_file(path) -> Gains:
 
 #: Names of the normalised gains, in the order of a gain vector (maps, sweeps, tuning).
 GAIN_NAMES: tuple[str, ...] = ("abar1", "abar2", "abar3", "epsbar", "omegabar")
+
+
+def check_gain(name: str, value: Any) -> float | np.ndarray:
+    """One normalised gain as a float, or a read-only float64 array (a batch), checked finite.
+
+    The validator of :class:`Gains` (eqs. 10, 14, 20), shared by the N-mode gains of
+    :mod:`microbeam.control.nmode`.
+
+    Parameters
+    ----------
+    name : str
+        The gain's name, for the message.
+    value : float or array_like
+        Its value(s).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The checked value.
+
+    Raises
+    ------
+    ParameterError
+        If it is a boolean, not numeric or not finite.
+    """
+    return _gain(name, value, value)
+
+
+def check_damping_gain(omegabar: Any) -> float | np.ndarray:
+    """The damping-injection gain omegabar (eq. 14), checked finite and >= 0.
+
+    Parameters
+    ----------
+    omegabar : float or array_like
+        omega / (m_theta omega_1) [-]; 0 switches the damping injection off.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The checked value.
+
+    Raises
+    ------
+    ParameterError
+        If it is not finite or negative.
+    """
+    out = _gain("omegabar", omegabar, omegabar)
+    if np.any(np.asarray(out) < 0):
+        raise ParameterError(
+            f"omegabar = {float(np.min(out))!r} must be >= 0: eq. (14) needs omega > 0 for damping "
+            f"injection (0 switches it off)."
+        )
+    return out
 
 
 def _gain(name: str, value: Any, shown: Any) -> float | np.ndarray:

@@ -14,13 +14,15 @@ from microbeam.control.gains import Gains
 from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.docstrings import filldoc
 from microbeam.model import HubBeamModel
+from microbeam.plant import Plant
 from microbeam.robustness.critical import critical_perturbations
 
 __all__ = ["calibrate_default_gains", "critical_lower_length"]
 
 
 @filldoc
-def critical_lower_length(gains: Gains, model: HubBeamModel | None = None, *, xtol: float = 1e-7) -> float:
+def critical_lower_length(gains: Gains, model: HubBeamModel | None = None, *, xtol: float = 1e-7,
+                          plant: Plant | None = None) -> float:
     """Critical relative beam-length error below 0 for the CL controller with ``gains`` (Figure 4).
 
     Parameters
@@ -30,6 +32,8 @@ def critical_lower_length(gains: Gains, model: HubBeamModel | None = None, *, xt
         Design model; default Table 1 with one mode.
     xtol : float
         Tolerance.
+    plant : Plant, optional
+        The nominal plant whose length is changed (default: the design model).
 
     Returns
     -------
@@ -38,7 +42,8 @@ def critical_lower_length(gains: Gains, model: HubBeamModel | None = None, *, xt
     """
     model = model or HubBeamModel.from_device()
     ctrl = design_controlled_lagrangian(model, gains)
-    res = critical_perturbations(model, ctrl, "length", delta_range=(-0.5, 0.01), n_grid=52, xtol=xtol)
+    res = critical_perturbations(model, ctrl, "length", delta_range=(-0.5, 0.01), n_grid=52, xtol=xtol,
+                                 plant=plant)
     return res.lower.delta if res.lower else float("nan")
 
 

@@ -22,6 +22,7 @@ from scipy.optimize import brentq
 
 from microbeam.closed_loop import Controller, check_design_pair, linearize
 from microbeam.control.lagrangian import ControlledLagrangian
+from microbeam.display import HtmlRepr
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.model import HubBeamModel
@@ -45,7 +46,8 @@ __all__ = [
 MARGINAL_TOL = 1e-9
 
 
-def perturbed_plant(model: HubBeamModel, name: str, delta: ArrayLike, n_modes: int | None = None) -> Plant:
+def perturbed_plant(model: HubBeamModel, name: str, delta: ArrayLike, n_modes: int | None = None, *,
+                    plant: Plant | None = None) -> Plant:
     """Plant(s) re-derived with ``name`` changed by ``delta`` (eq. 28), N modes (default: the model's).
 
     Parameters
@@ -58,18 +60,23 @@ def perturbed_plant(model: HubBeamModel, name: str, delta: ArrayLike, n_modes: i
         Relative change(s) [-]; an array gives a batch of plants.
     n_modes : int, optional
         Modes of the plant.
+    plant : Plant, optional
+        The nominal plant to perturb instead of ``model`` itself (e.g. a high-fidelity plant with
+        other kinetics, nonlinearity or mode count than the design model).
 
     Returns
     -------
     Plant
         The perturbed plant(s).
     """
-    return Plant.from_model(model, n_modes).with_changes({name: delta})
+    base = plant if plant is not None else Plant.from_model(model, n_modes)
+    return base.with_changes({name: delta})
 
 
 @filldoc
 def max_real_part(
-    model: HubBeamModel, controller: Controller, name: str, delta: ArrayLike, *, n_modes: int | None = None
+    model: HubBeamModel, controller: Controller, name: str, delta: ArrayLike, *, n_modes: int | None = None,
+    plant: Plant | None = None,
 ) -> tuple[Any, Any]:
     """Largest real part of the closed-loop eigenvalues for one perturbation or a grid of them.
 
@@ -82,6 +89,8 @@ def max_real_part(
     delta : float or array_like
         Relative change(s) [-].
     {n_modes_plant}
+    plant : Plant, optional
+        Nominal plant to perturb (default ``model`` with ``n_modes`` modes).
 
     Returns
     -------
@@ -90,7 +99,7 @@ def max_real_part(
         nominal first frequency, and the eigenvalue that attains it (arrays for a grid).
     """
     check_design_pair(model, controller)
-    ev = linearize(perturbed_plant(model, name, delta, n_modes), controller).eigenvalues[..., 0]
+    ev = linearize(perturbed_plant(model, name, delta, n_modes, plant=plant), controller).eigenvalues[..., 0]
     mr = ev.real / abs(model.omega1)
     if np.ndim(ev) == 0:
         return float(mr), complex(ev)
@@ -120,9 +129,9 @@ class CriticalPerturbation:
         return {"delta": self.delta, "crossing": self.crossing, "frequency_rad_s": self.frequency_rad_s}
 
 
-def _crossing(model, controller, name, a, b, fa, xtol, n_modes) -> CriticalPerturbation:
+def _crossing(model, controller, name, a, b, fa, xtol, n_modes, plant) -> CriticalPerturbation:
     def f(d):
-        return max_real_part(model, controller, name, d, n_modes=n_modes)[0]
+        return max_real_part(model, controller, name, d, n_modes=n_modes, plant=plant)[0]
 
     f_a, f_b = f(a), f(b)
     if f_a * f_b > 0:  # the grid's sign change is within round-off of zero: take the nearer end
@@ -132,7 +141,7 @@ def _crossing(model, controller, name, a, b, fa, xtol, n_modes) -> CriticalPertu
     # classify with the eigenvalue just on the unstable side of the root
     unstable_side = b if fa < 0 else a
     probe = root + math.copysign(min(xtol, abs(unstable_side - root)), unstable_side - root)
-    _, ev = max_real_part(model, controller, name, probe, n_modes=n_modes)
+    _, ev = max_real_part(model, controller, name, probe, n_modes=n_modes, plant=plant)
     hopf = abs(ev.imag) > 1e-6 * abs(model.omega1)
     return CriticalPerturbation(delta=float(root), crossing="hopf" if hopf else "divergence",
                                 frequency_rad_s=float(abs(ev.imag)) if hopf else 0.0)
@@ -147,6 +156,7 @@ def nearest_crossings(
     max_real: np.ndarray,
     xtol: float,
     n_modes: int | None = None,
+    plant: Plant | None = None,
 ) -> tuple[bool, CriticalPerturbation | None, CriticalPerturbation | None]:
     """Refine the sign changes of the largest real part nearest to delta = 0 on either side.
 
@@ -163,6 +173,8 @@ def nearest_crossings(
         Tolerance of Brent's method.
     n_modes : int, optional
         Modes of the plant.
+    plant : Plant, optional
+        Nominal plant to perturb (default ``model`` with ``n_modes`` modes).
 
     Returns
     -------
@@ -178,18 +190,18 @@ def nearest_crossings(
         for j in range(i0, 0, -1):
             if max_real[j - 1] >= 0:
                 lower = _crossing(model, controller, name, deltas[j - 1], deltas[j], max_real[j - 1],
-                                  xtol, n_modes)
+                                  xtol, n_modes, plant)
                 break
         for j in range(i0, deltas.size - 1):
             if max_real[j + 1] >= 0:
                 upper = _crossing(model, controller, name, deltas[j], deltas[j + 1], max_real[j],
-                                  xtol, n_modes)
+                                  xtol, n_modes, plant)
                 break
     return nominal_stable, lower, upper
 
 
 @dataclass(frozen=True, eq=False)
-class RobustnessResult:
+class RobustnessResult(HtmlRepr):
     """Result of :func:`critical_perturbations`.
 
     Attributes
@@ -293,20 +305,19 @@ class RobustnessResult:
                                      else self.paper_condition.tolist()),
         }
 
+    @filldoc
     def plot(self, ax=None, *, omega1: float | None = None):
         """Draw this result (:func:`microbeam.figures.plot_robustness`).
 
         Parameters
         ----------
-        ax : matplotlib.axes.Axes, optional
-            Axes to draw on.
+        {ax}
         omega1 : float, optional
             Nominal omega_1 [rad/s] for a right-hand axis in 1/s.
 
         Returns
         -------
-        matplotlib.axes.Axes
-            The axes.
+        {returns_ax}
         """
         from microbeam.figures import plot_robustness
 
@@ -323,6 +334,7 @@ def critical_perturbations(
     n_grid: int = 201,
     xtol: float = 1e-6,
     n_modes: int | None = None,
+    plant: Plant | None = None,
 ) -> RobustnessResult:
     """Critical relative changes of one parameter for a fixed-gain controller.
 
@@ -338,6 +350,9 @@ def critical_perturbations(
     xtol : float
         Absolute tolerance of the critical delta.
     {n_modes_plant}
+    plant : Plant, optional
+        Nominal plant to perturb instead of the design model (a plant with other kinetics,
+        nonlinearity or modes: the controller judged on the beam it will really drive).
 
     Returns
     -------
@@ -351,9 +366,13 @@ def critical_perturbations(
         raise ParameterError(f"n_grid = {n_grid!r} must be >= 5; use e.g. 201.")
     check_design_pair(model, controller)
     deltas = np.union1d(np.linspace(lo, hi, n_grid), [0.0])
-    mr, _ = max_real_part(model, controller, name, deltas, n_modes=n_modes)
-    nominal_stable, lower, upper = nearest_crossings(model, controller, name, deltas, mr, xtol, n_modes)
-    if isinstance(controller, ControlledLagrangian) and (n_modes or model.n_modes) == 1:
+    mr, _ = max_real_part(model, controller, name, deltas, n_modes=n_modes, plant=plant)
+    nominal_stable, lower, upper = nearest_crossings(model, controller, name, deltas, mr, xtol, n_modes,
+                                                     plant)
+    # eq. (34) is derived for the one-mode plant; the linearisation about rest does not depend on the
+    # kinetics or the cubic (docs/high_fidelity.md), so it applies to every one-mode plant of the device
+    paper_plant = plant is None or (plant.n_modes == 1 and plant.model.device == model.device)
+    if isinstance(controller, ControlledLagrangian) and (n_modes or model.n_modes) == 1 and paper_plant:
         pc = np.array([paper_condition(model, controller, name, d).holds for d in deltas])
     else:
         pc = None

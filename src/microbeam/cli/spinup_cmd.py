@@ -1,0 +1,147 @@
+"""``microbeam spinup``: the beam under a prescribed hub motion (:mod:`microbeam.prescribed`).
+
+The hub is driven, not controlled: a smooth spin-up to ``--omega-s`` over ``--t-ramp`` (the
+benchmark of Kane, Ryan & Banerjee 1987), a rest-to-rest ``--motion slew`` by ``--angle``, or
+a ``--motion constant-rate``. The plant's kinetics default to ``full`` and its nonlinearity to
+``inextensible`` unless the scenario or the flags say otherwise: the spin-up is the test of the
+rotating-frame kinetics (docs/theory/kinematics.md). A run whose tip deflection exceeds the beam
+length is ``diverged`` (exit status 4); its finite samples are still written.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from typing import Annotated
+
+import typer
+
+from microbeam.cli.common import (
+    NETCDF_SUFFIXES,
+    AtolOpt,
+    CliExitError,
+    ConfigOpt,
+    DatasetOutOpt,
+    FigureOpt,
+    JsonOpt,
+    MethodOpt,
+    ModesOpt,
+    RtolOpt,
+    output_figure,
+    output_file,
+    print_summary,
+    write_outputs,
+)
+
+__all__ = ["Motion", "spinup_cmd"]
+
+
+class Motion(enum.StrEnum):
+    """Prescribed hub motions selectable on the command line."""
+
+    spin_up = "spin-up"
+    slew = "slew"
+    constant_rate = "constant-rate"
+
+
+def _positive(value: float, flag: str, example: str) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise CliExitError(2, f"error: {flag} {value!r} must be a finite number > 0, e.g. {flag} {example}.")
+
+
+def spinup_cmd(
+    config: ConfigOpt = None,
+    omega_s: Annotated[float | None, typer.Option("--omega-s", help="Final hub rate Omega_s [rad/s] "
+                                                  "(spin-up, constant-rate).")] = None,
+    t_ramp: Annotated[float | None, typer.Option("--t-ramp", help="Duration T of the spin-up or slew [s].")]
+    = None,
+    t_end: Annotated[float | None, typer.Option("--t-end", help="Horizon [s]; default 4/3 of --t-ramp.")]
+    = None,
+    motion: Annotated[Motion, typer.Option("--motion", help="spin-up (theta_t = Omega_s/T (t - T/(2 pi) "
+                                           "sin(2 pi t/T)), then Omega_s), slew (rest to rest by --angle) "
+                                           "or constant-rate.")] = Motion.spin_up,
+    angle: Annotated[float | None, typer.Option("--angle", help="Slew angle [rad] (--motion slew).")] = None,
+    modes: ModesOpt = None,
+    kinetics: Annotated[str | None, typer.Option("--kinetics", help="paper, conventional or full "
+                                                 "(default: the scenario's, else full).")] = None,
+    nonlinearity: Annotated[str | None, typer.Option("--nonlinearity", help="stretching, inextensible or "
+                                                     "linear (default: the scenario's, else inextensible).")]
+    = None,
+    method: MethodOpt = "dop853",
+    rtol: RtolOpt = 1e-10,
+    atol: AtolOpt = 1e-12,
+    out: DatasetOutOpt = None,
+    plot: FigureOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Drive the hub through a prescribed motion (spin-up, slew) and report the beam and torque.
+
+    Example (Kane, Ryan & Banerjee's beam in a scenario file): microbeam spinup --config krb.toml
+    --omega-s 10 --t-ramp 15 --t-end 20 --modes 5.
+    """
+    from microbeam.config import load_config
+    from microbeam.integrate import SolverOptions
+    from microbeam.kinetics import check_kinetics
+    from microbeam.modes import check_n_modes
+    from microbeam.plant import Plant
+    from microbeam.prescribed import HubMotion, simulate_prescribed
+    from microbeam.theories import check_nonlinearity
+
+    output_file(out, "--out", NETCDF_SUFFIXES)
+    output_figure(plot)
+    opts = SolverOptions(method=method, rtol=rtol, atol=atol)
+    if motion is Motion.slew:
+        if angle is None or omega_s is not None:
+            raise CliExitError(2, "error: --motion slew takes --angle [rad] and --t-ramp [s], not --omega-s; "
+                                  "e.g. --motion slew --angle 1 --t-ramp 0.5.")
+        value = angle
+    else:
+        if omega_s is None or angle is not None:
+            raise CliExitError(2, f"error: --motion {motion.value} takes --omega-s [rad/s], not --angle; "
+                                  f"e.g. --omega-s 10.")
+        value = omega_s
+    if not math.isfinite(value):
+        raise CliExitError(2, f"error: the {'angle' if motion is Motion.slew else 'rate'} {value!r} must be "
+                              f"a finite number.")
+    if t_ramp is None:
+        if motion is not Motion.constant_rate:
+            raise CliExitError(2, f"error: --motion {motion.value} needs --t-ramp, the duration of the "
+                                  f"manoeuvre [s]; e.g. --t-ramp 15.")
+        if t_end is None:
+            raise CliExitError(2, "error: --motion constant-rate needs --t-end, the horizon [s].")
+        t_ramp = 1.0
+    _positive(t_ramp, "--t-ramp", "15")
+    t_end = 4.0 / 3.0 * t_ramp if t_end is None else t_end
+    _positive(t_end, "--t-end", "20")
+    scenario = load_config(config)
+    n = check_n_modes(modes if modes is not None else (scenario.modes or 1))
+    kin = check_kinetics(kinetics or scenario.kinetics or "full")
+    nl = check_nonlinearity(nonlinearity or scenario.nonlinearity or "inextensible")
+    plant = Plant.from_device(scenario.device, n_modes=n, theory=scenario.theory or "paper", kinetics=kin,
+                              nonlinearity=nl, clamp=scenario.clamp or "natural")
+    ds = simulate_prescribed(plant, HubMotion(motion.value, value, t_ramp), t_end, options=opts)
+    fig = None
+    if plot is not None:
+        from microbeam.figures.prescribed import plot_prescribed
+
+        fig = plot_prescribed(ds)
+    written = write_outputs(ds, out, fig, plot)
+    a = ds.attrs
+    summary = {
+        "status": a["status"],
+        "message": a["message"],
+        "motion": HubMotion(motion.value, value, t_ramp).to_dict(),
+        "n_modes": n,
+        "kinetics": kin,
+        "nonlinearity": nl,
+        "t_final_s": a["t_final_s"],
+        "tip_deflection_min_m": a["tip_deflection_min_m"],
+        "tip_deflection_max_m": a["tip_deflection_max_m"],
+        "tip_deflection_final_m": a["tip_deflection_final_m"],
+        "torque_max_N_m": a["torque_max_N_m"],
+        "n_accepted": a["n_accepted"],
+        **written,
+    }
+    print_summary(summary, as_json, width=22, skip=("motion",))
+    if a["status"] != "success":
+        raise CliExitError(4, f"spin-up ended with status {a['status']}: {a['message']}")
