@@ -11,7 +11,9 @@ __all__ = [
     "ConfigError",
     "GainConditionError",
     "IntegrationError",
+    "Interrupted",
     "MicrobeamError",
+    "OutputPathError",
     "ParameterError",
     "StoreMismatchError",
     "UnitError",
@@ -40,7 +42,7 @@ class GainConditionError(ParameterError):
     Attributes
     ----------
     violated : list
-        The :class:`~microbeam.control.stability.Condition` objects that fail.
+        The :class:`~microbeam.control.certificate.Condition` objects that fail.
     """
 
     def __init__(self, message: str, violated: list | None = None) -> None:
@@ -54,3 +56,25 @@ class IntegrationError(MicrobeamError, RuntimeError):
 
 class StoreMismatchError(ConfigError):
     """A sweep specification does not match the store it is resumed into."""
+
+
+class OutputPathError(ConfigError):
+    """An output path cannot be written (read-only directory, a directory where a file is
+    expected, an unknown file suffix, ...); raised before any work starts."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A long computation was interrupted (Ctrl-C), saying what it kept.
+
+    It is a :class:`KeyboardInterrupt`, so code that handles Ctrl-C keeps working.
+
+    Attributes
+    ----------
+    kept : str
+        What was kept and how to go on (e.g. the committed chunks of a sweep and the
+        resume command).
+    """
+
+    def __init__(self, kept: str) -> None:
+        super().__init__(kept)
+        self.kept = kept

@@ -1,4 +1,27 @@
-"""Atomic file output: nothing half-written is ever left on disk under the final name."""
+"""File output: one output-path policy and atomic, durable writes.
+
+**Atomic and durable.** :func:`atomic_path` writes to a temporary file beside the
+destination and renames it onto the final name only when the write succeeded, so nothing
+half-written ever appears under the final name. Before the rename the file's data are
+flushed to disk (``fsync``), after it the directory (so the new name survives a power
+loss), and every parent directory created for it is made durable the same way. The sweep
+store commits chunks with the same primitives (:func:`fsync_path`).
+
+**One output-path policy** (docs/cli.md), checked by :func:`check_output_file` and
+:func:`check_output_dir` before any work starts, for every command:
+
+* a file output must not name an existing directory, and its suffix must be one the
+  writer knows (``.nc``; ``.png``, ``.pdf``, ``.svg``; ...); an existing file is replaced
+  (atomically, only once the new one is complete);
+* a directory output (``reproduce --out``, ``sweep --store``) must not name an existing
+  file;
+* missing parent directories are created, like ``mkdir -p``; the nearest existing one must
+  be a directory in which files can be created (tested by creating one, so read-only file
+  systems and root are judged correctly).
+
+A violation raises :class:`~microbeam.errors.OutputPathError` (the CLI: exit status 2, one
+line) naming the flag, the path, the rule and the fix.
+"""
 
 from __future__ import annotations
 
@@ -7,31 +30,82 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_path", "to_jsonable", "write_json_atomic", "write_netcdf_atomic"]
+from microbeam.docstrings import filldoc
+from microbeam.errors import OutputPathError
+
+__all__ = [
+    "atomic_path",
+    "check_output_dir",
+    "check_output_file",
+    "fsync_path",
+    "make_dirs_durable",
+    "to_jsonable",
+    "write_json_atomic",
+    "write_netcdf_atomic",
+]
 
 
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[str]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
+def fsync_path(path: str | os.PathLike) -> None:
+    """Flush a file's data, or a directory's entries, to disk (``os.fsync``).
 
     Parameters
     ----------
     path : str or PathLike
-        Final destination. Its directory is created if needed.
+        A file or a directory.
+    """
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def make_dirs_durable(directory: str | os.PathLike) -> None:
+    """Create ``directory`` and its missing parents, each one durable (its parent fsynced).
+
+    Parameters
+    ----------
+    directory : str or PathLike
+        The directory.
+    """
+    d = Path(directory)
+    missing = []
+    while not d.exists():
+        missing.append(d)
+        d = d.parent
+    for m in reversed(missing):
+        with contextlib.suppress(FileExistsError):
+            m.mkdir()
+        fsync_path(m.parent)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[str]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success, durably.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Final destination. Missing parent directories are created.
 
     Yields
     ------
     str
-        Temporary file path in the same directory (same file system, so the
-        final ``os.replace`` is atomic).
+        Temporary file path in the same directory (same file system, so the final
+        ``os.replace`` is atomic).
+
+    Notes
+    -----
+    On success the temporary file is fsynced, renamed and its directory fsynced, so after
+    a power loss the destination holds either the old content or the complete new one.
     """
     dest = Path(path)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    make_dirs_durable(dest.parent)
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
     os.close(fd)
     try:
@@ -39,10 +113,103 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the mode open() would
+        fsync_path(tmp)
         os.replace(tmp, dest)
+        fsync_path(dest.parent)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def _cannot_create_in(directory: Path) -> str | None:
+    """Why no file can be created in ``directory`` (``None`` if one can): a real attempt."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".microbeam-probe.", dir=directory)
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    os.close(fd)
+    os.unlink(name)
+    return None
+
+
+def _require_writable(directory: Path, label: str) -> None:
+    why = _cannot_create_in(directory)
+    if why is not None:
+        raise OutputPathError(
+            f"{label}: cannot create files in directory {str(directory)!r} ({why}); choose a writable "
+            f"location."
+        )
+
+
+def _check_parent(p: Path, label: str) -> None:
+    anc = p.parent
+    while not os.path.lexists(anc):
+        anc = anc.parent
+    if not anc.is_dir():
+        raise OutputPathError(
+            f"{label}: {str(anc)!r} is a file, not a directory, so {str(p)!r} cannot be created; "
+            f"choose another location."
+        )
+    _require_writable(anc, label)
+
+
+@filldoc
+def check_output_file(path: str | os.PathLike, *, flag: str,
+                      suffixes: Sequence[str] | None = None) -> Path:
+    """Check an output file path against the policy of the module docstring (before any work).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file to write.
+    {output_flag}
+    suffixes : sequence of str, optional
+        The suffixes the writer knows (lower case, with the dot); ``None`` accepts any.
+
+    {section_output_checked}
+    """
+    p = Path(path)
+    label = f"{flag} {str(p)!r}"
+    if p.is_dir():
+        example = p / f"out{suffixes[0] if suffixes else ''}"
+        raise OutputPathError(f"{label} is an existing directory; give a file name, e.g. {str(example)!r}.")
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        has = f"has suffix {p.suffix!r}" if p.suffix else "has no suffix"
+        raise OutputPathError(
+            f"{label} {has}; use one of {', '.join(suffixes)} (e.g. {p.stem or 'out'}{suffixes[0]})."
+        )
+    if os.path.lexists(p) and not p.is_file():
+        raise OutputPathError(f"{label} exists and is not a regular file; choose another name.")
+    _check_parent(p, label)
+    return p
+
+
+@filldoc
+def check_output_dir(path: str | os.PathLike, *, flag: str, what: str = "a directory") -> Path:
+    """Check an output directory path against the policy of the module docstring (before any work).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The directory to write into (created if missing).
+    {output_flag}
+    what : str
+        What the command writes there, for the message (e.g. ``"a Zarr store (a directory)"``).
+
+    {section_output_checked}
+    """
+    p = Path(path)
+    label = f"{flag} {str(p)!r}"
+    if os.path.lexists(p) and not p.is_dir():
+        raise OutputPathError(
+            f"{label} is an existing file, but the command writes {what} there; choose a directory "
+            f"path (it is created if missing)."
+        )
+    if p.is_dir():
+        _require_writable(p, label)
+    else:
+        _check_parent(p, label)
+    return p
 
 
 def to_jsonable(obj):

@@ -31,6 +31,7 @@ from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 
 __all__ = [
+    "MAX_MODES",
     "check_n_modes",
     "clamped_free_betas",
     "free_hub_betas",
@@ -39,8 +40,15 @@ __all__ = [
 ]
 
 
+#: Largest number of assumed modes N the package accepts (docs/model.md, "How many modes"):
+#: the mode shapes are verified to round-off up to N = 40, and assembling the model needs
+#: memory and time that grow like N^4 (about 1.3 GB and 20 s at N = 40 on the reference
+#: machine), while the explicit integrators' step shrinks like 1 / N^2.
+MAX_MODES = 40
+
+
 def check_n_modes(n_modes: int) -> int:
-    """Return ``n_modes`` as an int if it is a positive integer, else raise :class:`ParameterError`.
+    """Return ``n_modes`` as an int if it is an integer in ``[1, MAX_MODES]``, else raise.
 
     Parameters
     ----------
@@ -51,12 +59,29 @@ def check_n_modes(n_modes: int) -> int:
     -------
     int
         ``n_modes``.
+
+    Raises
+    ------
+    ParameterError
+        If ``n_modes`` is not an integer, is < 1 or exceeds :data:`MAX_MODES`.
     """
     if isinstance(n_modes, bool) or not isinstance(n_modes, int | np.integer) or n_modes < 1:
         raise ParameterError(
             f"n_modes = {n_modes!r} must be a positive integer (the number of assumed modes N)."
         )
+    if n_modes > MAX_MODES:
+        raise ParameterError(
+            f"n_modes = {n_modes} exceeds the limit of {MAX_MODES} modes (the mode shapes are verified "
+            f"to N = {MAX_MODES}; memory and time of the model grow like N^4, about 1.3 GB at "
+            f"N = {MAX_MODES}); use {MAX_MODES} modes or fewer (docs/model.md, 'How many modes')."
+        )
     return int(n_modes)
+
+
+def _sech(x: float) -> float:
+    """1 / cosh x without overflow (cosh overflows beyond x ~ 710)."""
+    e = math.exp(-abs(x))
+    return 2.0 * e / (1.0 + e * e)
 
 
 @lru_cache(maxsize=64)
@@ -67,7 +92,7 @@ def _betas(n_modes: int) -> tuple[float, ...]:
         lo, hi = (r - 0.5) * math.pi - 0.5, (r - 0.5) * math.pi + 0.5
         if r == 1:
             lo, hi = 1.0, 2.5
-        roots.append(brentq(lambda x: math.cos(x) + 1.0 / math.cosh(x), lo, hi, xtol=1e-15))
+        roots.append(brentq(lambda x: math.cos(x) + _sech(x), lo, hi, xtol=1e-15))
     return tuple(roots)
 
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.special import roots_legendre
 
-from microbeam.errors import ParameterError
 from microbeam.basis import basis
+from microbeam.errors import ParameterError
 from microbeam.modes import clamped_free_betas, mode_shapes
 
 # Reference roots of 1 + cos x cosh x = 0 (docs/model.md, textbook values to 8 decimals).

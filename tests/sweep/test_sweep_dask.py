@@ -1,8 +1,14 @@
-"""The Dask runners give the in-process results exactly (real LocalCluster, worker processes)."""
+"""The Dask runners give the in-process results exactly (real LocalCluster, worker processes).
+
+Port 8787 (distributed's default dashboard port) is kept busy during every test of this module:
+no test and no default may need a fixed port (warnings are errors, and distributed warns when it
+falls back from a busy port).
+"""
 
 from __future__ import annotations
 
 import os
+import socket
 
 import numpy as np
 import pytest
@@ -45,6 +51,21 @@ def assert_same_results(a: xr.Dataset, b: xr.Dataset) -> None:
     assert a.attrs["spec_hash"] == b.attrs["spec_hash"]
 
 
+@pytest.fixture(scope="module", autouse=True)
+def port_8787_busy():
+    """Hold port 8787 on every interface (if something else holds it already, that will do)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        s.bind(("", 8787))
+        s.listen(1)
+    except OSError:
+        pass  # already in use: busy either way
+    try:
+        yield
+    finally:
+        s.close()
+
+
 @pytest.fixture(scope="module")
 def in_process(tmp_path_factory):
     spec = spec_from_toml(SPEC)
@@ -77,7 +98,9 @@ def test_scheduler_address_runs_on_its_workers(tmp_path, in_process) -> None:
         n_workers=1,
         threads_per_worker=1,
         processes=True,
+        host="127.0.0.1",
         dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # no fixed port (8787 is busy)
         env={"NUMBA_NUM_THREADS": "1"},
     ) as cluster:
         seen = []
@@ -91,3 +114,12 @@ def test_scheduler_address_runs_on_its_workers(tmp_path, in_process) -> None:
     assert rep.complete and rep.runner == cluster.scheduler_address
     assert {r.threads for r in seen} == {1} and all(r.pid != os.getpid() for r in seen)
     assert_same_results(xr.open_zarr(tmp_path / "c.zarr"), ref)
+
+
+@pytest.mark.slow
+def test_cli_local_cluster_prints_no_port_warning(tmp_path, small_grid_spec, run) -> None:
+    """The issue: with 8787 busy the CLI printed distributed's four-line UserWarning."""
+    code, out, err = run("sweep", small_grid_spec, "--store", tmp_path / "w.zarr", "--cluster", "local:1",
+                         "--no-progress")
+    assert code == 0, err
+    assert err == "" and "complete." in out

@@ -20,24 +20,6 @@ from microbeam.sweep.spec import load_spec
 # The console script's entry point (microbeam.cli.main), in a process of its own.
 CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())", "sweep"]
 
-SPEC = """
-[sweep]
-design = "random"
-samples = 4000
-seed = 99
-chunk_size = 100
-
-[horizon]
-periods = 4
-
-[gains]
-abar2 = { min = 1.5, max = 2.2 }
-epsbar = { min = 0.5, max = 2.0 }
-omegabar = { min = 0.1, max = 0.3 }
-
-[initial]
-q_f0 = { min = "0.5e-7 m", max = "1.5e-7 m" }
-"""
 
 
 def committed(store: Path) -> dict[int, int]:
@@ -61,9 +43,8 @@ def output_mtimes(store: Path, chunks) -> dict[str, int]:
 
 
 @pytest.mark.slow
-def test_sigkilled_sweep_resumes_exactly_once(tmp_path) -> None:
-    spec_path = tmp_path / "kill.toml"
-    spec_path.write_text(SPEC)
+def test_sigkilled_sweep_resumes_exactly_once(tmp_path, interruptible_spec) -> None:
+    spec_path = interruptible_spec
     spec = load_spec(spec_path)
     store = tmp_path / "kill.zarr"
     env = dict(os.environ, NUMBA_NUM_THREADS="1")

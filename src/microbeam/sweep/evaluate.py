@@ -13,12 +13,15 @@ For a block of samples this module
    (:meth:`microbeam.plant.Plant.with_changes`) and writes the closed loops in the engine's
    variables (:func:`microbeam.closed_loop.nondim_system`) -- the same functions a single
    run calls, on arrays;
-3. integrates the valid samples with :func:`microbeam.integrate.integrate_batch` (the
-   others get status ``SKIPPED``) and converts the per-lane summaries back to SI: final and
-   peak ``|q_1|`` [m], final and peak tip deflection [m], peak ``|tau|`` [N m], the settling
-   time of ``q_theta`` [s], the shaped energy E-hat of eq. (17) at the start and at the end
-   [J] (the controller's own :meth:`~microbeam.control.ControlledLagrangian.energy`) and
-   their ratio, the final state, step counts and optionally coarse trajectories.
+3. integrates the valid samples with the spec's engine -- :func:`microbeam.integrate.integrate_batch`
+   (``solver.method`` ``"dopri5"`` or ``"dop853"``), :func:`microbeam.integrate.fixed.integrate_fixed`
+   (``"rk4-fixed"``) or, with ``solver.device = "gpu"`` (``--device gpu``),
+   :func:`microbeam.integrate.gpu.integrate_gpu` -- (the others get status ``SKIPPED``) and
+   converts the per-lane summaries back to SI: final and peak ``|q_1|`` [m], final and peak tip
+   deflection [m], peak ``|tau|`` [N m], the settling time of ``q_theta`` [s], the shaped energy
+   E-hat of eq. (17) at the start and at the end [J] (the controller's own
+   :meth:`~microbeam.control.ControlledLagrangian.energy`) and their ratio, the final state,
+   step counts and optionally coarse trajectories.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import math
 import os
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -34,6 +38,7 @@ from microbeam.closed_loop import ClosedLoop, nondim_system
 from microbeam.control.certificate import check_gains, degenerate_designs
 from microbeam.control.gains import Gains
 from microbeam.control.lagrangian import ControlledLagrangian, design_controlled_lagrangian
+from microbeam.errors import ConfigError
 from microbeam.integrate import Status, integrate_batch
 from microbeam.model import HubBeamModel
 from microbeam.plant import Plant
@@ -152,6 +157,26 @@ def _unique_rows(spec: SweepSpec, inputs: dict[str, np.ndarray]) -> tuple[dict[s
     return params, inverse.reshape(-1)
 
 
+def _engine(spec: SweepSpec, lanes: int):
+    """The engine of the spec's method and device: ``run(system, y0, t_end, band=, t_coarse=None)``."""
+    if spec.method == "rk4-fixed":
+        from microbeam.integrate.fixed import integrate_fixed
+
+        def fixed(system, y0, t_end, band, t_coarse=None):
+            if t_coarse is not None:
+                raise ConfigError('solver.coarse_points needs an adaptive method (dense output); use '
+                                  'method = "dopri5" or "dop853" with coarse_points.')
+            return integrate_fixed(system, y0, t_end, steps_per_period=spec.steps_per_period,
+                                   options=spec.solver_options, band=band)
+
+        return fixed
+    if spec.device == "gpu":
+        from microbeam.integrate.gpu import integrate_gpu
+
+        return partial(integrate_gpu, options=spec.solver_options)
+    return partial(integrate_batch, options=spec.solver_options, chunk=_engine_chunk(lanes))
+
+
 def _design_coordinates(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The controller's measured coordinates (q_1, q_theta) and rates of SI plant states (..., 2n)."""
     n = x.shape[-1] // 2
@@ -202,16 +227,16 @@ def evaluate_block(spec: SweepSpec, inputs: dict[str, np.ndarray]) -> dict[str, 
         system = sw.loop.system.take(vrow)
         band = spec.settling_band / sw.lane_values(sc.angle, vrow)
         te = t_end_nd[lanes]
-        kw = dict(options=spec.solver_options, chunk=_engine_chunk(lanes.size))
+        engine = _engine(spec, lanes.size)
         if not spec.coarse_points:
-            parts = [(np.arange(lanes.size), integrate_batch(system, x0 / lane_scale, te, band=band, **kw))]
+            parts = [(np.arange(lanes.size), engine(system, x0 / lane_scale, te, band=band))]
         else:
             parts = []
             for t in np.unique(te):
                 sel = np.flatnonzero(te == t)
                 grid = np.linspace(0.0, t, spec.coarse_points)
-                parts.append((sel, integrate_batch(system.take(sel), x0[sel] / lane_scale[sel], te[sel],
-                                                   band=band[sel], t_coarse=grid, **kw)))
+                parts.append((sel, engine(system.take(sel), x0[sel] / lane_scale[sel], te[sel],
+                                          band=band[sel], t_coarse=grid)))
         h, ts = sw.lane_values(sc.length, vrow), sw.lane_values(sc.time, vrow)
         tq = sw.lane_values(sc.torque, vrow)
         for sel, summ in parts:

@@ -14,39 +14,37 @@ which writes and commits them (:meth:`~microbeam.sweep.store.SweepStore.write_ch
 so the store needs no shared file system and has one writer. At most ``2 N`` tasks are
 in flight, which bounds the memory held by results not written yet. A progress bar
 (rich) shows samples done, samples per second and the ETA.
+
+A resume first checks the store (:meth:`~microbeam.sweep.store.SweepStore.repair`) and
+removes the leftovers of killed creations; the report lists every repair. Ctrl-C raises
+:class:`SweepInterrupted` (a :class:`KeyboardInterrupt`) saying how many chunks are
+committed. No port is fixed: a local cluster's scheduler and HTTP server bind random
+localhost ports, without the dashboard.
 """
 
 from __future__ import annotations
 
-import logging
 import os
 import time
-import uuid
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from microbeam.errors import ConfigError
+from microbeam.errors import ConfigError, Interrupted
 from microbeam.integrate.status import Status
 from microbeam.progress import progress_bar
+from microbeam.sweep.dask_runner import dask_client, evaluate_distributed, parse_cluster
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import ChunkResult
 from microbeam.sweep.spec import SweepSpec
 from microbeam.sweep.store import SweepStore, open_store
+from microbeam.sweep.store_integrity import Repair, remove_creation_leftovers
 
-__all__ = ["SweepReport", "parse_cluster", "run_sweep"]
+__all__ = ["SweepInterrupted", "SweepReport", "parse_cluster", "run_sweep"]
 
-_WORKER_WAIT_S = 60.0  # how long a scheduler may be without workers before giving up [s]
-_THREAD_ENV = {
-    "NUMBA_NUM_THREADS": "1",
-    "OMP_NUM_THREADS": "1",
-    "OPENBLAS_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
-}
 
 
 @dataclass(frozen=True)
@@ -77,6 +75,9 @@ class SweepReport:
         Whether every chunk of the store is committed.
     status_counts : dict of str to int
         Number of samples per status name (complete stores only).
+    repairs : tuple of Repair
+        What the resume found and repaired (damaged chunks recomputed, lost commit records,
+        leftovers of killed creations).
     """
 
     store: str
@@ -91,6 +92,7 @@ class SweepReport:
     runner: str
     complete: bool
     status_counts: dict[str, int] = field(default_factory=dict)
+    repairs: tuple[Repair, ...] = ()
 
     @property
     def samples_per_second(self) -> float:
@@ -115,34 +117,29 @@ class SweepReport:
             "runner": self.runner,
             "complete": self.complete,
             "status_counts": dict(self.status_counts),
+            "repairs": [r.to_dict() for r in self.repairs],
         }
 
 
-def parse_cluster(text: str) -> int:
-    """Number of workers of a ``--cluster local:N`` value.
+class SweepInterrupted(Interrupted):
+    """Ctrl-C during :func:`run_sweep`; the committed chunks are kept and a resume continues.
 
-    Parameters
+    Attributes
     ----------
-    text : str
-        The option value, ``"local:N"``.
-
-    Returns
-    -------
-    int
-        N (>= 1).
-
-    Raises
-    ------
-    ConfigError
-        If ``text`` is not ``local:N`` with an integer N >= 1.
+    store : str
+        The store path.
+    committed, n_chunks : int
+        Chunks committed, of all chunks.
+    samples_committed, n_samples : int
+        Samples in the committed chunks, of all samples.
     """
-    kind, _, num = str(text).partition(":")
-    if kind != "local" or not num.isdigit() or int(num) < 1:
-        raise ConfigError(
-            f"--cluster {text!r} is not understood; write local:N with N >= 1 worker processes "
-            f"(e.g. --cluster local:2), or use --scheduler ADDRESS for a running Dask scheduler."
-        )
-    return int(num)
+
+    def __init__(self, store: str, committed: int, n_chunks: int, samples_committed: int,
+                 n_samples: int) -> None:
+        super().__init__(f"{committed} of {n_chunks} chunks ({samples_committed} of {n_samples} samples) "
+                         f"are committed in {store!r}; resume with run_sweep(..., resume=True)")
+        self.store, self.committed, self.n_chunks = store, committed, n_chunks
+        self.samples_committed, self.n_samples = samples_committed, n_samples
 
 
 def _check_workers(workers: int | None) -> int | None:
@@ -162,15 +159,6 @@ def _check_workers(workers: int | None) -> int | None:
 # ------------------------------------------------------------------------------------------
 # tasks
 # ------------------------------------------------------------------------------------------
-
-
-def _worker_task(spec: SweepSpec, chunk: int) -> ChunkResult:
-    """Dask task: evaluate one chunk with one Numba thread."""
-    import numba
-
-    if numba.get_num_threads() != 1:
-        numba.set_num_threads(1)
-    return evaluate_chunk(spec, chunk)
 
 
 def _in_process(spec: SweepSpec, chunks: list[int]) -> Iterator[ChunkResult]:
@@ -193,68 +181,6 @@ def _numba_threads(workers: int | None) -> Iterator[None]:
         yield
     finally:
         numba.set_num_threads(old)
-
-
-@contextmanager
-def _client(cluster: int | None, scheduler: str | None) -> Iterator[Any]:
-    """A connected ``distributed.Client``: to ``scheduler``, or to a new LocalCluster of N workers."""
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ConfigError(
-                f"cannot connect to the Dask scheduler at --scheduler {scheduler!r} ({exc}); start one "
-                f"with `dask scheduler` and workers with `dask worker ADDRESS --nthreads 1` "
-                f"(docs/sweeps.md), or use --cluster local:N."
-            ) from None
-        with client:
-            try:
-                client.wait_for_workers(1, timeout=_WORKER_WAIT_S)
-            except TimeoutError:
-                raise ConfigError(
-                    f"the Dask scheduler at --scheduler {scheduler!r} has no workers after "
-                    f"{_WORKER_WAIT_S:g} s; start some with `dask worker {scheduler} --nthreads 1` "
-                    f"(docs/sweeps.md), or use --cluster local:N."
-                ) from None
-            yield client
-        return
-    with (
-        LocalCluster(
-            n_workers=cluster,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            env=dict(_THREAD_ENV),
-            silence_logs=logging.ERROR,
-        ) as lc,
-        Client(lc) as client,
-    ):
-        yield client
-
-
-def _distributed(spec: SweepSpec, chunks: list[int], client: Any) -> Iterator[ChunkResult]:
-    """Evaluate ``chunks`` as tasks, at most two per worker in flight; yield results as they finish."""
-    from distributed import as_completed
-
-    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-    window = 2 * n_workers
-    todo = iter(chunks)
-    prefix = f"microbeam-sweep-{spec.hash[:12]}-{uuid.uuid4().hex[:8]}"  # unique per run
-
-    def submit(i: int) -> Any:
-        return client.submit(_worker_task, spec, i, key=f"{prefix}-chunk-{i}", pure=False)
-
-    first = [submit(i) for _, i in zip(range(window), todo, strict=False)]
-    pool = as_completed(first)
-    for fut in pool:
-        result = fut.result()
-        fut.release()
-        nxt = next(todo, None)
-        if nxt is not None:
-            pool.add(submit(nxt))
-        yield result
 
 
 # ------------------------------------------------------------------------------------------
@@ -325,9 +251,12 @@ def run_sweep(
     t0 = time.perf_counter()
     with ExitStack() as stack:
         # a scheduler is reached before the store is created, so a wrong address leaves nothing behind
-        client = stack.enter_context(_client(None, scheduler)) if scheduler is not None else None
+        client = stack.enter_context(dask_client(None, scheduler)) if scheduler is not None else None
+        repairs = remove_creation_leftovers(Path(store))
         st, created = open_store(store, spec, resume=resume)
         stack.enter_context(st.lock())
+        if not created:
+            repairs += st.repair()
         pending = st.pending_chunks()
         skipped = spec.n_chunks - len(pending)
         todo_samples = sum(b - a for a, b in map(spec.chunk_bounds, pending))
@@ -345,13 +274,20 @@ def run_sweep(
                     if on_commit is not None:
                         on_commit(res)
 
-            if pending and not distributed:
-                with _numba_threads(workers):
-                    consume(_in_process(spec, pending))
-            elif pending:
-                if client is None:
-                    client = stack.enter_context(_client(n_local, None))
-                consume(_distributed(spec, pending, client))
+            try:
+                if pending and not distributed:
+                    with _numba_threads(workers):
+                        consume(_in_process(spec, pending))
+                elif pending:
+                    if client is None:
+                        client = stack.enter_context(dask_client(n_local, None))
+                    consume(evaluate_distributed(spec, pending, client))
+            except KeyboardInterrupt:
+                done = st.done_chunks()
+                samples = sum(b - a for i, (a, b) in enumerate(map(spec.chunk_bounds, range(spec.n_chunks)))
+                              if done[i])
+                raise SweepInterrupted(str(store), int(done.sum()), spec.n_chunks, samples,
+                                       spec.n_samples) from None
         st.finalize()
         complete = st.complete
         counts = _status_counts(st) if complete else {}
@@ -368,6 +304,7 @@ def run_sweep(
         runner=runner,
         complete=complete,
         status_counts=counts,
+        repairs=tuple(repairs),
     )
 
 

@@ -19,18 +19,28 @@ import numpy as np
 from microbeam.control.gains import GAIN_NAMES as GAINS
 from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import SolverOptions
+from microbeam.integrate.rk_methods import RK_METHODS
 from microbeam.params import PARAMETER_NAMES, Device
 from microbeam.sweep.spec_dimension import Dimension
 
 __all__ = [
+    "DEFAULT_SWEEP_METHOD",
     "DIMENSION_ORDER",
     "GAIN_NAMES",
     "INITIAL_NAMES",
     "SPEC_FORMAT",
+    "SWEEP_DEVICES",
+    "SWEEP_METHODS",
     "SweepSpec",
     "spec_from_canonical",
 ]
 
+#: Engine methods of a sweep: the compiled adaptive ones and fixed-step RK4.
+SWEEP_METHODS: tuple[str, ...] = (*RK_METHODS, "rk4-fixed")
+#: The default engine method of a sweep.
+DEFAULT_SWEEP_METHOD = "dopri5"
+#: Devices a sweep can run on.
+SWEEP_DEVICES: tuple[str, ...] = ("cpu", "gpu")
 #: Version tag of the canonical spec (part of the hash).
 SPEC_FORMAT = "microbeam-sweep-spec/1"
 #: Normalised gains a sweep can vary (docs/gains.md).
@@ -85,6 +95,14 @@ class SweepSpec:
     dimensions : tuple of Dimension
         Every gain, the given device changes and the initial condition, in
         :data:`DIMENSION_ORDER`.
+    method : str
+        Engine method: a compiled adaptive method (``"dopri5"``, ``"dop853"``) or
+        ``"rk4-fixed"`` (fixed RK4 steps, :func:`microbeam.integrate.fixed.integrate_fixed`).
+    steps_per_period : float or None
+        Steps per period of the fastest mode for ``"rk4-fixed"`` (None otherwise).
+    device : str
+        ``"cpu"`` (lane-batched engine) or ``"gpu"`` (:func:`microbeam.integrate.gpu.integrate_gpu`);
+        where it runs, not what: not part of the hash.
     source : str
         Where the spec came from (not part of the hash).
     text : str
@@ -107,14 +125,43 @@ class SweepSpec:
     max_steps: int
     bound: float
     dimensions: tuple[Dimension, ...]
+    method: str = DEFAULT_SWEEP_METHOD
+    steps_per_period: float | None = None
+    device: str = field(default="cpu", compare=False)
     source: str = field(default="<dict>", compare=False)
     text: str = field(default="", compare=False, repr=False)
 
     # ---------------------------------------------------------------------------------------
     @property
     def solver_options(self) -> SolverOptions:
-        """The spec's solver options (the sweep always uses the compiled engine)."""
-        return SolverOptions(rtol=self.rtol, atol=self.atol, max_steps=self.max_steps, bound=self.bound)
+        """The spec's solver options (a compiled method; ``"rk4-fixed"`` uses only the bound)."""
+        method = self.method if self.method in RK_METHODS else DEFAULT_SWEEP_METHOD
+        return SolverOptions(method=method, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
+                             bound=self.bound)
+
+    def with_device(self, device: str) -> SweepSpec:
+        """The same sweep run on ``device`` (``"cpu"`` or ``"gpu"``; the hash is unchanged).
+
+        Parameters
+        ----------
+        device : str
+            Where to integrate.
+
+        Returns
+        -------
+        SweepSpec
+            The spec with that device.
+
+        Raises
+        ------
+        ConfigError
+            If the device is unknown, or ``"gpu"`` with the fixed-step method.
+        """
+        if device not in SWEEP_DEVICES:
+            raise ConfigError(f"--device {device!r} is unknown; use one of {', '.join(SWEEP_DEVICES)}.")
+        if device == "gpu" and self.method == "rk4-fixed":
+            raise ConfigError('--device gpu runs the adaptive methods only; set solver.method = "dop853".')
+        return replace(self, device=device)
 
     def to_dict(self) -> dict[str, Any]:
         """Canonical JSON-friendly form (SI values, defaults filled in); hashed by :attr:`hash`."""
@@ -134,6 +181,10 @@ class SweepSpec:
                 "coarse_points": self.coarse_points,
                 "max_steps": self.max_steps,
                 "bound": self.bound,
+                # engine options enter the canonical form only when not the defaults, so the
+                # hashes of specs written before they existed are unchanged
+                **({"method": self.method} if self.method != DEFAULT_SWEEP_METHOD else {}),
+                **({"steps_per_period": self.steps_per_period} if self.steps_per_period is not None else {}),
             },
             "dimensions": {d.name: d.to_dict() for d in self.dimensions},
         }
@@ -317,6 +368,8 @@ def spec_from_canonical(data: dict[str, Any], *, source: str = "<store>", text: 
             max_steps=int(so["max_steps"]),
             bound=so["bound"],
             dimensions=dims,
+            method=so.get("method", DEFAULT_SWEEP_METHOD),
+            steps_per_period=so.get("steps_per_period"),
             source=source,
             text=text,
         )

@@ -17,7 +17,14 @@ from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import DEFAULT_OPTIONS, SolverOptions
 from microbeam.params import PARAMETER_NAMES, TABLE1, Device
 from microbeam.sweep.spec_dimension import Dimension, check_target, delta_check, gain_check, parse_dimension
-from microbeam.sweep.spec_model import GAIN_NAMES, INITIAL_NAMES, SweepSpec
+from microbeam.sweep.spec_model import (
+    DEFAULT_SWEEP_METHOD,
+    GAIN_NAMES,
+    INITIAL_NAMES,
+    SWEEP_DEVICES,
+    SWEEP_METHODS,
+    SweepSpec,
+)
 from microbeam.sweep.spec_values import SpecError, check_table, fail, read_integer, read_quantity
 from microbeam.theories import THEORIES
 
@@ -32,7 +39,8 @@ _SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "sweep": ("design", "samples", "seed", "chunk_size"),
     "plant": ("n_modes", "theory"),
     "horizon": ("t_end", "periods"),
-    "solver": ("rtol", "atol", "settling_band", "coarse_points", "max_steps", "bound"),
+    "solver": ("rtol", "atol", "settling_band", "coarse_points", "max_steps", "bound", "method",
+               "steps_per_period", "device"),
     "gains": GAIN_NAMES,
     "device": ("target", *PARAMETER_NAMES),
     "initial": INITIAL_NAMES,
@@ -218,6 +226,7 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
         SolverOptions(rtol=rtol, atol=atol, max_steps=max_steps, bound=bound)
     except MicrobeamError as exc:
         fail(f"[solver]: {exc}")
+    method, steps, device = _engine(so)
 
     dims: list[Dimension] = []
     gn = tables["gains"]
@@ -279,9 +288,33 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
         max_steps=max_steps,
         bound=bound,
         dimensions=tuple(dims),
+        method=method,
+        steps_per_period=steps,
+        device=device,
         source=source,
         text=text,
     )
+
+
+def _engine(so: dict[str, Any]) -> tuple[str, float | None, str]:
+    """``solver.method``, ``solver.steps_per_period`` and ``solver.device``, checked."""
+    method = so.get("method", DEFAULT_SWEEP_METHOD)
+    if method not in SWEEP_METHODS:
+        fail(f"solver.method = {method!r} is unknown; valid methods are {', '.join(SWEEP_METHODS)}.")
+    steps = so.get("steps_per_period")
+    if method == "rk4-fixed":
+        steps = read_quantity("solver.steps_per_period", 40.0 if steps is None else steps, None)
+        if not (math.isfinite(steps) and steps >= 4):
+            fail(f"solver.steps_per_period = {steps!r} must be >= 4 (steps per period of the fastest mode).")
+    elif steps is not None:
+        fail('solver.steps_per_period only applies to solver.method = "rk4-fixed"; remove it or set the '
+             "method.")
+    device = so.get("device", "cpu")
+    if device not in SWEEP_DEVICES:
+        fail(f"solver.device = {device!r} is unknown; use one of {', '.join(SWEEP_DEVICES)}.")
+    if device == "gpu" and method == "rk4-fixed":
+        fail('solver.device = "gpu" runs the adaptive methods only; use method = "dopri5" or "dop853".')
+    return method, steps, device
 
 
 def _nominal(table: Any) -> Device:

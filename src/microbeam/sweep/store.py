@@ -11,6 +11,7 @@ Layout (Zarr format 3, one group; ``xarray.open_zarr(path)`` opens it)::
       chunk_start/           first sample of each chunk (dimension ``chunk``)
       chunk_seconds/         compute time of each committed chunk [s]
       chunk_commits/         completion record: 0 = pending, 1 = committed
+      chunk_digests/         CRC-32 of each output's values per chunk (chunk, output), format 2
 
 Every array is chunked along ``sample`` with the sweep's ``chunk_size``, so a sweep
 chunk owns exactly one Zarr chunk (one file) of every output array, and
@@ -20,21 +21,26 @@ complete. Committing chunk ``i`` is:
 
 1. write chunk ``i`` of every output array (any order; a crash here leaves chunk ``i``
    pending and its partial outputs are overwritten when it is recomputed);
-2. write ``chunk_seconds[i]``;
-3. write ``chunk_commits[i] = 1`` -- the commit point: one atomic rename.
+2. write ``chunk_seconds[i]`` and ``chunk_digests[i]``;
+3. fsync all of them and their directories;
+4. write ``chunk_commits[i] = 1`` -- the commit point: one atomic rename -- and fsync it
+   and its directory (:mod:`microbeam.sweep.store_integrity`).
 
-Hence a sweep killed at any moment loses at most the chunks in flight; ``--resume``
-recomputes exactly the chunks whose ``chunk_commits`` is 0 and never rewrites a
-committed one (its files keep their modification times), and a finished store holds
+Hence a sweep killed at any moment, or cut by a power loss, loses at most the chunks in
+flight; ``--resume`` first checks every chunk against its commit record and digests
+(:meth:`SweepStore.repair`: a damaged chunk is recomputed, a complete chunk whose commit
+record was lost is re-committed, missing array metadata is restored, and each repair is
+reported), then recomputes exactly the chunks that are not committed and never rewrites
+an intact committed one (its files keep their modification times); a finished store holds
 every sample exactly once (``evaluated_index == sample``).
 
-The store itself is created in a temporary directory beside the final path and renamed
-onto it once its metadata and inputs are complete, so a half-created store never
-appears under the final name. While a sweep writes, it holds an exclusive ``flock`` on
-the store directory (released by the kernel if the process dies), so two sweeps cannot
-write to the same store at once. The guarantees are against process death (SIGKILL,
-out-of-memory, Ctrl-C); they assume a local POSIX file system (rename atomic, flock
-honoured), not power loss.
+The store itself is created in a temporary directory beside the final path, fsynced and
+renamed onto it once its metadata and inputs are complete, so a half-created store never
+appears under the final name; the leftovers of killed creations are removed by the next run
+(:func:`~microbeam.sweep.store_integrity.remove_creation_leftovers`). While a sweep writes, it
+holds an exclusive ``flock`` on the store directory (released by the kernel if the process
+dies), so two sweeps cannot write to the same store at once. The guarantees assume a local
+POSIX file system (rename atomic, fsync honoured, flock honoured).
 """
 
 from __future__ import annotations
@@ -54,12 +60,23 @@ import numpy as np
 import zarr
 
 from microbeam.errors import ConfigError, StoreMismatchError
+from microbeam.io import fsync_path, make_dirs_durable
 from microbeam.sweep.outputs import ChunkResult, output_variables
 from microbeam.sweep.spec import SweepSpec, spec_from_canonical
-from microbeam.sweep.store_layout import STORE_FORMAT, consolidate, initialise_store
+from microbeam.sweep.store_integrity import (
+    DIGESTS,
+    Repair,
+    check_chunks,
+    chunk_files,
+    creation_lock,
+    digest,
+    fsync_tree,
+    restore_array_metadata,
+    sync_files,
+)
+from microbeam.sweep.store_layout import READABLE_FORMATS, STORE_FORMAT, consolidate, initialise_store
 
 __all__ = ["STORE_FORMAT", "SweepStore", "open_store"]
-
 
 
 class SweepStore:
@@ -108,17 +125,20 @@ class SweepStore:
                 f"store {str(dest)!r} already exists; pass --resume to continue the sweep stored there, "
                 f"or choose a new --store path."
             )
-        dest.parent.mkdir(parents=True, exist_ok=True)
+        make_dirs_durable(dest.parent)
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".creating", dir=dest.parent))
         try:
-            initialise_store(tmp, spec)
-            try:
-                os.rename(tmp, dest)  # atomic; fails if dest appeared meanwhile
-            except OSError:
-                raise ConfigError(
-                    f"store {str(dest)!r} appeared while this sweep was creating it; pass --resume "
-                    f"or choose a new --store path."
-                ) from None
+            with creation_lock(tmp):  # a later run removes this directory only if we die
+                initialise_store(tmp, spec)
+                fsync_tree(tmp)
+                try:
+                    os.rename(tmp, dest)  # atomic; fails if dest appeared meanwhile
+                except OSError:
+                    raise ConfigError(
+                        f"store {str(dest)!r} appeared while this sweep was creating it; pass --resume "
+                        f"or choose a new --store path."
+                    ) from None
+                fsync_path(dest.parent if str(dest.parent) else ".")
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
@@ -212,10 +232,49 @@ class SweepStore:
                 f"chunk {i} of store {str(self.path)!r} is already committed; a committed chunk is "
                 f"never rewritten (resume computes only pending chunks)."
             )
-        for name, values in result.outputs.items():
-            self._group[name][start:stop] = values
+        names = list(output_variables(self.spec))
+        for name in names:
+            self._group[name][start:stop] = result.outputs[name]
         self._group["chunk_seconds"][i] = result.seconds
+        written = [*names, "chunk_seconds"]
+        if DIGESTS in self._group:
+            self._group[DIGESTS][i] = [digest(result.outputs[n], self._group[n].dtype) for n in names]
+            written.append(DIGESTS)
+        sync_files(chunk_files(self._group, self.path, written, i), self.path)  # data durable first
         self._group["chunk_commits"][i] = 1  # commit point
+        sync_files(chunk_files(self._group, self.path, ["chunk_commits"], i), self.path)
+
+    def repair(self) -> list[Repair]:
+        """Check the store before a resume and repair what can be repaired (module docstring).
+
+        Missing array metadata is restored from the consolidated metadata; every chunk is read
+        back and compared with its commit record and digests: a damaged committed chunk is
+        marked pending (so exactly that chunk is recomputed), a complete uncommitted chunk is
+        re-committed. Call it while holding :meth:`lock`.
+
+        Returns
+        -------
+        list of Repair
+            What was found and done, one entry per chunk (or array) concerned.
+        """
+        repairs = restore_array_metadata(self.path, self._group)
+        if repairs:
+            self._group = zarr.open_group(str(self.path), mode="r+")
+        names = list(output_variables(self.spec))
+        bounds = [self.spec.chunk_bounds(i) for i in range(self.spec.n_chunks)]
+        found, _ = check_chunks(self._group, names, bounds)
+        for r in found:
+            self._group["chunk_commits"][r.chunk] = 0 if r.action == "recompute" else 1
+            sync_files(chunk_files(self._group, self.path, ["chunk_commits"], r.chunk), self.path)
+        if any(r.action == "recompute" for r in found) and self._group.attrs.get("complete", False):
+            self._group.attrs.update({"complete": False})
+            self._sync_metadata()
+        return repairs + found
+
+    def _sync_metadata(self) -> None:
+        consolidate(self.path)
+        sync_files([self.path / "zarr.json"], self.path)
+        self._group = zarr.open_group(str(self.path), mode="r+")
 
     def finalize(self) -> None:
         """Mark a complete store as complete in its attributes (and re-consolidate metadata)."""
@@ -223,8 +282,7 @@ class SweepStore:
             return
         if not self._group.attrs.get("complete", False):
             self._group.attrs.update({"complete": True, "completed_at": time.time()})
-            consolidate(self.path)
-            self._group = zarr.open_group(str(self.path), mode="r+")
+            self._sync_metadata()
 
     @contextlib.contextmanager
     def lock(self) -> Iterator[None]:
@@ -318,7 +376,7 @@ def _read_attrs(p: Path) -> dict[str, Any]:
         attrs = json.loads(meta.read_text(encoding="utf-8")).get("attributes", {})
     except (OSError, ValueError):
         raise ConfigError(not_store) from None
-    if attrs.get("format") != STORE_FORMAT or "spec_hash" not in attrs or "spec_json" not in attrs:
+    if attrs.get("format") not in READABLE_FORMATS or "spec_hash" not in attrs or "spec_json" not in attrs:
         raise ConfigError(not_store)
     return attrs
 

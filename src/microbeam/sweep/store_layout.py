@@ -19,10 +19,12 @@ from microbeam.integrate.status import Status
 from microbeam.sweep.outputs import output_variables, state_labels
 from microbeam.sweep.spec import SweepSpec
 
-__all__ = ["STORE_FORMAT", "consolidate", "initialise_store", "input_attrs"]
+__all__ = ["READABLE_FORMATS", "STORE_FORMAT", "consolidate", "initialise_store", "input_attrs"]
 
-#: Version tag of the store layout.
-STORE_FORMAT = "microbeam-sweep-store/1"
+#: Version tag of the store layout (2: with ``chunk_digests``).
+STORE_FORMAT = "microbeam-sweep-store/2"
+#: Layouts this version reads and resumes (format 1 stores are checked without digests).
+READABLE_FORMATS = ("microbeam-sweep-store/1", STORE_FORMAT)
 _INPUT_BLOCK = 100_000  # samples per block when writing the inputs at creation
 
 
@@ -118,7 +120,7 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
             **kw,
         )
 
-    sample = arr("sample", "int64", -1, ("sample",), (n,), (cs,), {"long_name": "sample index"})
+    sample = arr("sample", "int64", -1, ("sample",), (n,), (cs,), {"units": "1", "long_name": "sample index"})
     inputs = {
         d.name: arr(d.name, "float64", np.nan, ("sample",), (n,), (cs,), input_attrs(spec, d.name))
         for d in spec.dimensions
@@ -153,7 +155,7 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
         ("chunk",),
         (nc,),
         (max(nc, 1),),
-        {"long_name": "first sample of the chunk"},
+        {"units": "1", "long_name": "first sample of the chunk"},
     )
     starts[:] = np.arange(nc, dtype=np.int64) * cs
     arr(
@@ -173,7 +175,19 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
         ("chunk",),
         (nc,),
         (1,),
-        {"long_name": "completion record: 1 = chunk committed (written last, atomically)"},
+        {"units": "1", "long_name": "completion record: 1 = chunk committed (written last, atomically)"},
+        compress=False,
+    )
+    names = list(output_variables(spec))
+    arr(
+        "chunk_digests",
+        "int64",
+        -1,
+        ("chunk", "output"),
+        (nc, len(names)),
+        (1, len(names)),
+        {"units": "1", "long_name": "CRC-32 of each output's values in the chunk (written before the commit)",
+         "variables": names},
         compress=False,
     )
     block = max(cs, (_INPUT_BLOCK // cs) * cs)
