@@ -124,7 +124,29 @@ INTENDED_CHANGES: dict[tuple[str, str], str] = {
                                   "every other integration (0.1.0: 1e6), and the nominal device has two "
                                   "more fields (hub_radius, tip_mass), so a default spec hashes differently",
     ("sweep_random", ".spec_hash"): "as sweep_grid",
+    ("sweep_grid", "grid.zarr:settling_time"): (
+        "issue 14: the kernels' stage sums are generated with the tableau coefficients as literals "
+        "(integrate/rk_codegen), which changes round-off; the settling time, found by root-finding on "
+        "the dense output, moves by 1.2e-9 of its scale (every other variable < 1e-9)"),
+    ("reproduce", "repro/*"): (
+        "issue 14: the default method is DOP853 (DOPRI5 before), chosen by measured work; every "
+        "trajectory moves within the integration error of either method at rtol 1e-10 (1e-9 to 7e-9 of "
+        "its scale; up to 1.2e-5 on the growing, unstable Fig. 4 run at l~ = -0.09), which "
+        "benchmarks/check_default_method.py measures against a reference at rtol 1e-13"),
+    ("reproduce", ".claims[0].value"): "as repro/*: the Fig. 2 energy drift max |dE-hat|/E-hat "
+                                       "at rtol 1e-10 is 5.1e-10 with DOP853, 2.0e-9 with DOPRI5",
+    ("reproduce", ".claims[3].value"): "as repro/* (Fig. 3 residual peak of q_f, 2e-7 relative)",
+    ("reproduce", ".claims[6].value"): "as repro/* (Fig. 3 final hub angle, 4e-7 relative)",
+    ("reproduce", ".claims[8].value.nonlinear"): "as repro/*: a growth rate fitted to the nonlinear run",
+    ("reproduce", ".claims[9].value.nonlinear"): "as repro/*: a growth rate fitted to the nonlinear run",
+    ("reproduce", ".claims[10].value.nonlinear"): "as repro/*: a growth rate fitted to the nonlinear run",
     ("reproduce", ".initial_condition.note"): "the docs no longer cite a file outside the repository",
+    ("reproduce", ".claims[2].claim"): "issue 10: Fig. 2(d) is a band of nested ellipses (two-frequency "
+                                       "motion on the invariant set of constant E-hat), not a closed orbit",
+    ("reproduce", ".claims[2].quantity"): "issue 10: tested by the energy drift and a two-sinusoid fit of "
+                                          "q_f(t) instead of a peak ratio that cannot see whether the orbit "
+                                          "closes",
+    ("reproduce", ".claims[2].value"): "issue 10: the values of that test (a dict) instead of the peak ratio",
 }
 #: Keys a later version adds to an output (the old keys keep their values), with the reason.
 ADDED_KEYS: dict[str, str] = {
@@ -133,6 +155,21 @@ ADDED_KEYS: dict[str, str] = {
     "clamp": "issue 11: the clamp condition of the basis is a choice (natural, kong)",
     "hub_radius": "issue 11: device parameter, default 0 (the paper's eq. 2)",
     "tip_mass": "issue 11: device parameter, default 0",
+    "design_nonlinearity": "issue 11: simulate reports the cubic the controller was designed with",
+    "plant": "issue 11: reproduce names the plant it judged the controller on (kinetics x nonlinearity)",
+    "t_stop_s": "issue 10: simulate reports where the integrator stopped beside the last saved sample",
+    "theory": "issue 10: simulate takes --theory/--length-scale and reports the theory",
+    "gains": "issue 10: map reports the base gains (they may come from --gains-file)",
+    "repairs": "issue 10: a resume checks the store and lists what it repaired",
+}
+#: Data variables a later version adds to a file it writes, with the reason.
+ADDED_VARS: dict[str, str] = {
+    "chunk_digests": "issue 10: the sweep store records a CRC-32 per chunk and output (damaged chunks are "
+                     "detected on resume)",
+}
+#: Files written under a new name: new name -> the name of the recording (compared with it).
+RENAMED_FILES: dict[str, str] = {
+    f"repro/figure4_-0.0{k}.nc": f"repro/figure4_0.0{k}.nc" for k in (6, 7, 9)  # issue 10: keep the sign
 }
 #: JSON paths (a prefix match) whose numbers are dimensionless measures of round-off or integration
 #: error (an energy drift, a residual real part): compared to an absolute 1e-12, not relatively.
@@ -142,8 +179,8 @@ COMPANIONS = {"energy_rate": "energy", "energy_rate_predicted": "energy"}
 
 FILES = {"simulate_cl": ["cl.nc"], "map": ["map.nc"], "sweep_grid": ["grid.zarr"],
          "sweep_random": ["random.zarr"],
-         "reproduce": ["repro/figure2.nc", "repro/figure3.nc", "repro/figure4_0.06.nc",
-                       "repro/figure4_0.07.nc", "repro/figure4_0.09.nc"]}
+         "reproduce": ["repro/figure2.nc", "repro/figure3.nc", "repro/figure4_-0.06.nc",
+                       "repro/figure4_-0.07.nc", "repro/figure4_-0.09.nc"]}
 
 
 def _run(argv: list[str], tmp: Path) -> tuple[int, object]:
@@ -174,7 +211,8 @@ def _data_vars(path: Path) -> dict[str, np.ndarray]:
 
 
 def _file_key(name: str) -> str:
-    return name.replace("/", "__")
+    """The recording's key of a written file (a renamed file keeps the key of its recording)."""
+    return RENAMED_FILES.get(name, name).replace("/", "__")
 
 
 def record(directory: Path, cases: list[tuple[str, list[str]]]) -> None:
@@ -196,6 +234,32 @@ def _close(a: float, b: float, atol: float) -> bool:
     return math.isclose(a, b, rel_tol=1e-9, abs_tol=atol)
 
 
+def intended_reason(case: str, where: str) -> str | None:
+    """The reason of an intended difference: an entry of :data:`INTENDED_CHANGES` for exactly
+    ``(case, where)``, or for a prefix of ``where`` written with a trailing ``*``."""
+    if (case, where) in INTENDED_CHANGES:
+        return INTENDED_CHANGES[(case, where)]
+    for (c, w), why in INTENDED_CHANGES.items():
+        if c == case and w.endswith("*") and where.startswith(w[:-1]):
+            return why
+    return None
+
+
+def _numeric_leaves(value) -> list[float]:
+    """The numbers of a nested list of numbers (a vector or matrix), or [] if it holds anything else."""
+    if isinstance(value, list):
+        out = []
+        for v in value:
+            sub = _numeric_leaves(v)
+            if not sub and not (isinstance(v, list) and not v):
+                return []
+            out += sub
+        return out
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return [float(value)]
+    return []
+
+
 def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[str]:
     """Differences between two JSON values (keys, types, numbers to round-off)."""
     for prefix, tol in ABSOLUTE_PATHS.items():
@@ -212,6 +276,10 @@ def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[str]:
     if isinstance(old, list) and isinstance(new, list):
         if len(old) != len(new):
             return [f"{path}: lengths {len(old)} != {len(new)}"]
+        leaves = _numeric_leaves(old)
+        if leaves:  # a vector or matrix is compared norm-wise: round-off of its zero entries is no change
+            atol = max(atol, 1e-9 * max(abs(v) for v in leaves if math.isfinite(v)) if any(
+                math.isfinite(v) for v in leaves) else atol)
         out = []
         for i, (a, b) in enumerate(zip(old, new, strict=True)):
             out += diff_json(a, b, f"{path}[{i}]", atol)
@@ -249,7 +317,8 @@ def diff_arrays(old: dict, new: dict, label: str) -> list[str]:
             same_nan = np.array_equal(np.isnan(a), np.isnan(b))
             err = float(np.nanmax(np.abs(a - b))) if same_nan and np.isfinite(a).any() else 0.0
             if not same_nan or err > 1e-9 * _scale(old, k):
-                out.append(f"{label}:{k}: values differ (max |diff| / scale = {err / (_scale(old, k) or 1):.3g})")
+                rel = err / (_scale(old, k) or 1)
+                out.append(f"{label}:{k}: values differ (max |diff| / scale = {rel:.3g})")
         elif not np.array_equal(a, b):
             out.append(f"{label}:{k}: values differ")
     return out
@@ -266,11 +335,15 @@ def compare(directory: Path, cases: list[tuple[str, list[str]]]) -> tuple[list[s
             if code != rec["exit"]:
                 problems.append(f"{name}: exit {code} != {rec['exit']}")
             for d in diff_json(rec["stdout"], out):
-                why = INTENDED_CHANGES.get((name, d.split(":")[0]))
-                (intended if why else problems).append(f"{name}: {d}" + (f" [intended: {why}]" if why else ""))
+                why = intended_reason(name, d.split(":")[0])
+                note = f" [intended: {why}]" if why else ""
+                (intended if why else problems).append(f"{name}: {d}{note}")
             for f in FILES.get(name, []):
                 old = dict(np.load(directory / f"{name}__{_file_key(f)}.npz", allow_pickle=False))
-                problems += diff_arrays(old, _data_vars(tmp / f), f"{name}:{f}")
+                new = {k: v for k, v in _data_vars(tmp / f).items() if k in old or k not in ADDED_VARS}
+                for d in diff_arrays(old, new, f"{name}:{f}"):
+                    why = intended_reason(name, ":".join(d.split(":")[1:3]))
+                    (intended if why else problems).append(d + (f" [intended: {why}]" if why else ""))
     return problems, intended
 
 

@@ -15,16 +15,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["Batched", "scalar_or_array", "take_value"]
+from microbeam.docstrings import filldoc
+
+__all__ = ["Batched", "bordered", "column", "scalar_or_array", "take_value"]
 
 
+@filldoc
 def scalar_or_array(x: ArrayLike) -> Any:
     """A Python float for a 0-d value, else the array (the scalar API returns floats).
 
-    Parameters
-    ----------
-    x : array_like
-        A value or an array over a batch.
+    {section_x_batch}
 
     Returns
     -------
@@ -33,6 +33,45 @@ def scalar_or_array(x: ArrayLike) -> Any:
     """
     a = np.asarray(x)
     return float(a) if a.ndim == 0 else a
+
+
+@filldoc
+def column(x: ArrayLike) -> np.ndarray:
+    """A value (or an array over a batch) as a float column ``(..., 1)``, broadcasting over a last axis.
+
+    {section_x_batch}
+
+    Returns
+    -------
+    numpy.ndarray
+        ``x[..., None]`` as floats.
+    """
+    return np.asarray(x, dtype=float)[..., None]
+
+
+def bordered(ff: np.ndarray, off: np.ndarray, corner: ArrayLike) -> np.ndarray:
+    """The symmetric block matrix ``[[ff, off], [off^T, corner]]`` over a batch.
+
+    Parameters
+    ----------
+    ff : numpy.ndarray
+        ``(..., N, N)`` leading block.
+    off : numpy.ndarray
+        ``(..., N)`` last column (and row) but the corner.
+    corner : array_like
+        ``(...)`` last diagonal entry.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., N+1, N+1)``, the leading axes broadcast.
+    """
+    n = ff.shape[-1] + 1
+    out = np.empty((*np.broadcast_shapes(ff.shape[:-2], off.shape[:-1], np.shape(corner)), n, n))
+    out[..., :-1, :-1] = ff
+    out[..., :-1, -1] = out[..., -1, :-1] = off
+    out[..., -1, -1] = corner
+    return out
 
 
 def take_value(value: Any, index: np.ndarray) -> Any:

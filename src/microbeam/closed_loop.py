@@ -27,7 +27,15 @@ from microbeam.model import HubBeamModel
 from microbeam.plant import Plant, as_plant
 from microbeam.scaling import Scales
 
-__all__ = ["ClosedLoop", "Controller", "LinearClosedLoop", "check_design_pair", "linearize", "nondim_system"]
+__all__ = [
+    "ClosedLoop",
+    "Controller",
+    "LinearClosedLoop",
+    "check_design_pair",
+    "linearize",
+    "nondim_inertia",
+    "nondim_system",
+]
 
 
 class Controller(Protocol):
@@ -115,7 +123,10 @@ class ClosedLoop:
         The feedback in the plant's SI coordinates.
     system : PolySystem
         ``v' = Minv (b tau - K q - C(q,q,q))`` with ``tau = kq.(q - qref) + kv.v + kc (cm.q)^3
-        + tau0``, in the units of :attr:`scales` (batched like the plant and the law).
+        + tau0``, in the units of :attr:`scales` (batched like the plant and the law). A general
+        cubic feedback ``law.kcubic`` is carried in the hub row of ``C`` (``C[theta] = -kcubic``,
+        exact because ``b = e_theta``), so the engines' own torque output omits it; the SI
+        torque of :meth:`FeedbackLaw.torque` includes it.
     scales : Scales
         The plant's reference scales.
     """
@@ -169,6 +180,11 @@ def nondim_system(plant: Plant | HubBeamModel, law: FeedbackLaw) -> ClosedLoop:
     b = np.zeros(model.n_dof)
     b[-1] = 1.0  # S W tau_ref / E0 = e_theta
     tq = np.asarray(sc.torque, dtype=float)
+    if law.kcubic is not None:  # a general cubic feedback enters the hub row (b = e_theta) as -C[theta]
+        kc3 = np.einsum("...rst,...r,...s,...t->...rst", law.kcubic, s, s, s) / tq[..., None, None, None]
+        c_nd = np.array(np.broadcast_to(c_nd, (*np.broadcast_shapes(c_nd.shape[:-4], kc3.shape[:-3]),
+                                               *c_nd.shape[-4:])))
+        c_nd[..., -1, :, :, :] -= kc3
     system = PolySystem(
         Minv=np.linalg.inv(m_nd),
         K=k_nd,
@@ -181,8 +197,55 @@ def nondim_system(plant: Plant | HubBeamModel, law: FeedbackLaw) -> ClosedLoop:
         kc=law.kc / tq,
         tau0=law.tau0 / tq,
         tip=np.append(model.tip, 0.0),
+        **nondim_inertia(model, sc),
     )
     return ClosedLoop(plant=p, law=law, system=system, scales=sc)
+
+
+def nondim_inertia(model: HubBeamModel, scales: Scales) -> dict[str, Any]:
+    """The configuration-dependent kinetic tensors in the engines' variables (empty for ``paper``).
+
+    With the coordinate units S = (h, ..., h, h/L), time 1/omega_1 and energy E0, the kinetic
+    energy ``T = 1/2 qdot.M(q) qdot`` becomes ``T/E0 = 1/2 q~'.M~(q~) q~'`` with
+    ``M~(q~) = omega_1^2 / E0 S M(S q~) S``: each tensor of :class:`microbeam.kinetics.InertiaTerms`
+    scales by ``omega_1^2 / E0`` times the units of the indices it carries (``M0`` by ``h^2``,
+    ``mb`` by ``h a``, ``J0`` by ``a^2``, ``Ct`` by ``h^3 a``, ``Et`` by ``h^4``, ``Kc`` by
+    ``a^2 h^2``, ``Z`` by ``a^2 h^4``, ``a = h/L``). The centrifugal term ``alpha q.M0 q`` of ``Mtt``
+    scales by ``a^2 h^2`` while ``M0`` itself scales by ``h^2``: it enters the same places as
+    ``-beta q.Kc q``, so it is folded into ``Kc~ = beta Kc~ - alpha a^2 M0~`` and the engines run
+    every configuration-dependent kinetics with the switches ``(alpha, beta) = (0, 1)`` (``Ct``,
+    ``Et``, ``Z`` weighted by beta).
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        The plant model.
+    scales : Scales
+        Its reference scales.
+
+    Returns
+    -------
+    dict
+        The optional :class:`~microbeam.integrate.PolySystem` fields (``M0``, ``mb``, ``J0``, ``Kc``,
+        ``Ct``, ``Et``, ``Z``, ``alpha``, ``beta``); empty when the mass matrix is constant.
+    """
+    t = model.inertia
+    if t is None or t.constant_mass:
+        return {}
+    w1 = 1.0 / np.asarray(scales.time, dtype=float)
+    base = w1**2 / np.asarray(scales.energy, dtype=float)
+    h, a = np.asarray(scales.length, dtype=float), np.asarray(scales.angle, dtype=float)
+
+    def unit(x: np.ndarray, factor: np.ndarray, ndim: int) -> np.ndarray:
+        return x * np.asarray(factor).reshape(np.shape(factor) + (1,) * ndim)
+
+    m0 = unit(t.M0, base * h**2, 2)
+    kc = t.beta * unit(t.Kc, base * a**2 * h**2, 2) - t.alpha * unit(m0, a**2, 2)
+    return {
+        "M0": m0, "mb": unit(t.mb, base * h * a, 1), "J0": base * a**2 * t.J0, "Kc": kc,
+        "Ct": t.beta * unit(t.Ct, base * h**3 * a, 3), "Et": t.beta * unit(t.Et, base * h**4, 4),
+        "Z": t.beta * unit(t.Z, base * a**2 * h**4, 4), "alpha": 0, "beta": 1,
+    }
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,11 +260,20 @@ class LinearClosedLoop:
         ``(..., 2n)`` eigenvalues of A [1/s], sorted by decreasing real part.
     state_matrix_nondim : numpy.ndarray
         The same in the plant's nondimensional units (time 1/omega_1).
+    plant : Plant or None
+        The plant that was linearised.
     """
 
     state_matrix: np.ndarray
     eigenvalues: np.ndarray
     state_matrix_nondim: np.ndarray
+    plant: Plant | None = None
+
+    def to_statespace(self):
+        """This loop as a python-control ``StateSpace`` (:func:`microbeam.export.closed_loop_statespace`)."""
+        from microbeam.export import closed_loop_statespace
+
+        return closed_loop_statespace(self)
 
     @property
     def max_real(self) -> Any:
@@ -233,4 +305,4 @@ def linearize(plant: Plant | HubBeamModel, controller: Controller) -> LinearClos
     ev = np.linalg.eigvals(a_nd) * w1[..., None]
     order = np.lexsort((ev.imag, -ev.real), axis=-1)
     ev = np.take_along_axis(ev, order, axis=-1)
-    return LinearClosedLoop(state_matrix=a_si, eigenvalues=ev, state_matrix_nondim=a_nd)
+    return LinearClosedLoop(state_matrix=a_si, eigenvalues=ev, state_matrix_nondim=a_nd, plant=p)

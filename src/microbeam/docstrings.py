@@ -1,9 +1,11 @@
 """Shared parameter descriptions of the package's numpydoc docstrings, written once.
 
 Many functions take the same arguments (a design model, a controller, a perturbed parameter,
-design coordinates). Their descriptions live in :data:`PARAMETERS`, and a docstring names
+design coordinates) or return the same kind of object (the axes drawn on). Their
+descriptions live in :data:`PARAMETERS`, and a docstring names
 one by a line that holds only ``{key}``; :func:`filldoc` replaces that line by the
-description, indented like the line, when the function is defined. ``help()``,
+description, indented like the line, when the function is defined. A ``section_*`` key stands
+for a whole section (its header and entries) that several functions share. ``help()``,
 ``inspect.getdoc`` and the API reference see the complete docstring.
 """
 
@@ -17,7 +19,9 @@ __all__ = ["PARAMETERS", "filldoc"]
 
 T = TypeVar("T", bound=Callable)
 
-#: Parameter descriptions by key: the first line is ``name : type``, the others its description.
+#: Parameter descriptions by key: the first line is ``name : type``, the others its description
+#: (a ``returns_*`` key describes a returned value: its type, then its description; a
+#: ``section_*`` key is a whole docstring section, its header included).
 PARAMETERS: dict[str, str] = {
     "model_design": "model : HubBeamModel\n    One-mode design model(s) (a batch broadcasts).",
     "model_nominal": "model : HubBeamModel\n    Nominal design model.",
@@ -37,10 +41,56 @@ PARAMETERS: dict[str, str] = {
     "progress": "progress : bool\n    Show a rich progress bar on stderr.",
     "settings": "settings : ReproduceSettings, optional\n    Horizons and tolerances.",
     "reproduce_gains": "gains : Gains\n    Gains of Figures 3 and 4 (Figure 2 uses them with omegabar = 0).",
+    "model_figure": "model : HubBeamModel\n    The design model (and nominal plant).",
+    "plant_figure": "plant : Plant\n    The nominal plant.",
+    "x0_figure": "x0 : numpy.ndarray\n    The initial state (SI).",
+    "settings_figure": "s : ReproduceSettings\n    Horizons and tolerances.",
     "rng": "rng : numpy.random.Generator\n    Generator to draw from.",
     "n_draws": "n : int\n    Number of draws.",
     "lane": "i : int\n    Lane index.",
+    "plant_digital": "plant : Plant or HubBeamModel\n    One plant (its own device, modes and theory).",
+    "controller_any": "controller : Controller\n    Any controller of :mod:`microbeam.control`.",
+    "impl_full": "impl : Implementation\n    Rate, delay, sensors, observer, noise, saturation, seed.",
+    "ax": "ax : matplotlib.axes.Axes, optional\n    Axes to draw on; default a new figure.",
+    "fig_hybrid": "fig : matplotlib.figure.Figure, optional\n    Figure to draw on (four panels are added); "
+                  "default a new figure.",
+    "returns_ax": "matplotlib.axes.Axes\n    The axes.",
+    "returns_fig": "matplotlib.figure.Figure\n    The figure.",
+    "model_nmode": "model : HubBeamModel\n    Design model, any N (a batch broadcasts).",
+    "si_nmode": "si : NModeGainsSI\n    SI gains of the N-mode design on that model.",
+    "gains_family": "gains : Gains or NModeGains\n    Gains of the space's family (possibly a batch).",
+    "controller_one": "controller : Controller\n    One controller, designed on the nominal model.",
+    "plant_nominal": "plant : Plant\n    The nominal plant (its modes N; the controller may see fewer).",
+    "inertia_terms": "terms : InertiaTerms\n    The kinetic tensors.",
+    "x_batch": "x : array_like\n    A value or an array over a batch.",
+    "model_one_mode": "model : HubBeamModel\n    Nominal one-mode design model.",
+    "controller_cl": "controller : ControlledLagrangian\n    Controller designed on ``model``.",
+    "output_flag": "flag : str\n    The option that named it (``\"--out\"``), for the message.",
 }
+
+
+def _section(*keys: str, returns: str | None = None) -> str:
+    """A ``Parameters`` section of the entries ``keys`` (then a ``Returns`` section of ``returns``)."""
+    text = "Parameters\n----------\n" + "\n".join(PARAMETERS[k] for k in keys)
+    return text if returns is None else f"{text}\n\nReturns\n-------\n{PARAMETERS[returns]}"
+
+
+PARAMETERS.update({
+    "section_q_model": _section("q_model"),
+    "section_qdot_model": _section("qdot_model"),
+    "section_state_model": _section("q_model", "qdot_model"),
+    "section_x_batch": _section("x_batch"),
+    "section_cl_param": _section("model_one_mode", "controller_cl", "param_name"),
+    "section_q_design": _section("q_design"),
+    "section_state_terms": _section("inertia_terms", "q_model", "qdot_model"),
+    "section_model_si_nmode": _section("model_nmode", "si_nmode"),
+    "section_model_gains_family": _section("model_nmode", "gains_family"),
+    "section_plot_fig": _section("fig_hybrid", returns="returns_fig"),
+    "section_plot_ax": _section("ax", returns="returns_ax"),
+    "section_returns_gradient": "Returns\n-------\ntuple of numpy.ndarray\n    ``(dV/dq, dV/dqdot)``.",
+    "section_output_checked": ("Returns\n-------\nPath\n    ``path``.\n\n"
+                               "Raises\n------\nOutputPathError\n    If the path breaks the policy."),
+})
 
 _PLACEHOLDER = re.compile(r"^([ \t]*)\{(\w+)\}[ \t]*$", re.MULTILINE)
 
@@ -66,7 +116,7 @@ def filldoc(obj: T) -> T:
 
     def fill(match: re.Match) -> str:
         indent, key = match.group(1), match.group(2)
-        return "\n".join(indent + line for line in PARAMETERS[key].splitlines())
+        return "\n".join(indent + line if line else "" for line in PARAMETERS[key].splitlines())
 
     if obj.__doc__:
         obj.__doc__ = _PLACEHOLDER.sub(fill, obj.__doc__)

@@ -3,10 +3,14 @@
 Every controller of :mod:`microbeam.control` (controlled Lagrangian, PD, LQR)
 reduces on a given plant to
 
-    tau = kq . (q - q_ref) + kv . qdot + kc (cm . q)^3 + tau0,
+    tau = kq . (q - q_ref) + kv . qdot + kc (cm . q)^3 + kcubic(q, q, q) + tau0,
 
-a linear state feedback plus the cubic term of the shaped potential (eq. 19).
-The integrators compile exactly this form, so any controller runs on any plant. The
+a linear state feedback plus the cubic term of the shaped potential (eq. 19), and, for the
+N-mode controlled Lagrangian (:mod:`microbeam.control.nmode`), an optional general cubic
+form ``kcubic(q, q, q) = sum kcubic[r, s, t] q_r q_s q_t`` (the root-moment feedback
+``u^T g_f(q_f)``, docs/nmode.md). The integrators compile the first form; a general cubic
+term is folded into the hub row of the closed loop's cubic tensor by
+:func:`microbeam.closed_loop.nondim_system`, so any controller runs on any plant. The
 gains may carry leading batch axes (a batch of controllers), which broadcast with the
 states and with a batch of plants.
 """
@@ -51,6 +55,9 @@ class FeedbackLaw:
         Cubic gain [N m / m^3].
     tau0 : float or numpy.ndarray
         Constant torque [N m].
+    kcubic : numpy.ndarray or None
+        ``(..., n, n, n)`` symmetric general cubic form in ``q`` [N m / m^3]; None (default)
+        when the law has none.
     """
 
     kq: np.ndarray
@@ -59,6 +66,7 @@ class FeedbackLaw:
     cm: np.ndarray
     kc: Any = 0.0
     tau0: Any = 0.0
+    kcubic: Any = None
 
     def __post_init__(self) -> None:
         n = np.shape(self.kq)[-1] if np.ndim(self.kq) else np.size(self.kq)
@@ -71,6 +79,17 @@ class FeedbackLaw:
             if v.ndim:
                 v.setflags(write=False)
             object.__setattr__(self, name, float(v) if v.ndim == 0 else v)
+        if self.kcubic is not None:
+            kc3 = np.array(self.kcubic, dtype=float)
+            if kc3.ndim < 3 or kc3.shape[-3:] != (n, n, n):
+                raise ParameterError(
+                    f"FeedbackLaw.kcubic has shape {kc3.shape}; expected ({n}, {n}, {n}) or "
+                    f"(..., {n}, {n}, {n})."
+                )
+            if not np.all(np.isfinite(kc3)):
+                raise ParameterError("FeedbackLaw.kcubic has non-finite entries; give finite coefficients.")
+            kc3.setflags(write=False)
+            object.__setattr__(self, "kcubic", kc3)
 
     @property
     def n_dof(self) -> int:
@@ -93,8 +112,11 @@ class FeedbackLaw:
             The torque, shape ``(...)``.
         """
         q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
-        return (np.sum((q - self.q_ref) * self.kq, axis=-1) + np.sum(qdot * self.kv, axis=-1)
-                + self.kc * np.sum(q * self.cm, axis=-1) ** 3 + self.tau0)
+        tau = (np.sum((q - self.q_ref) * self.kq, axis=-1) + np.sum(qdot * self.kv, axis=-1)
+               + self.kc * np.sum(q * self.cm, axis=-1) ** 3 + self.tau0)
+        if self.kcubic is not None:
+            tau = tau + np.einsum("...rst,...r,...s,...t->...", self.kcubic, q, q, q)
+        return tau
 
 
 def embed_coordinates(n_design_modes: int, n_plant_modes: int) -> np.ndarray:

@@ -35,7 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from microbeam.batch import Batched
+from microbeam.batch import Batched, bordered
+from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.integrals import ModalIntegrals, frozen, modal_integrals, symmetrize4
 from microbeam.params import Device
@@ -189,13 +190,13 @@ def _mass_blocks(terms: InertiaTerms, qf: np.ndarray) -> tuple[np.ndarray, np.nd
     return mff, mtf, mtt
 
 
+@filldoc
 def mass_matrix_at(terms: InertiaTerms, q: np.ndarray) -> np.ndarray:
     """The configuration-dependent mass matrix M(q) of the kinetic energy (module docstring).
 
     Parameters
     ----------
-    terms : InertiaTerms
-        The kinetic tensors.
+    {inertia_terms}
     q : array_like
         ``(..., N+1)`` coordinates (q_1..q_N [m], q_theta [rad]); M does not depend on q_theta.
 
@@ -205,28 +206,14 @@ def mass_matrix_at(terms: InertiaTerms, q: np.ndarray) -> np.ndarray:
         ``(..., N+1, N+1)`` M(q) [kg, kg m, kg m^2]; ``M(0) = [[M0, mb], [mb, J0]]``.
     """
     qf = np.asarray(q, dtype=float)[..., :-1]
-    mff, mtf, mtt = _mass_blocks(terms, qf)
-    shape = np.broadcast_shapes(mff.shape[:-2], mtf.shape[:-1], np.shape(mtt))
-    n = mff.shape[-1] + 1
-    out = np.empty((*shape, n, n))
-    out[..., :-1, :-1] = mff
-    out[..., :-1, -1] = mtf
-    out[..., -1, :-1] = mtf
-    out[..., -1, -1] = mtt
-    return out
+    return bordered(*_mass_blocks(terms, qf))
 
 
+@filldoc
 def kinetic_energy_at(terms: InertiaTerms, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     """Kinetic energy ``T = 1/2 qdot.M(q) qdot`` of the chosen kinetics [J] (eq. 2 for ``paper``).
 
-    Parameters
-    ----------
-    terms : InertiaTerms
-        The kinetic tensors.
-    q : array_like
-        ``(..., N+1)`` coordinates [m, rad].
-    qdot : array_like
-        ``(..., N+1)`` velocities [m/s, rad/s].
+    {section_state_terms}
 
     Returns
     -------
@@ -237,19 +224,13 @@ def kinetic_energy_at(terms: InertiaTerms, q: np.ndarray, qdot: np.ndarray) -> n
     return 0.5 * np.einsum("...i,...ij,...j->...", qdot, mass_matrix_at(terms, q), qdot)
 
 
+@filldoc
 def angular_momentum(terms: InertiaTerms, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     """Angular momentum about the hub axis, ``H = dT/d theta_t = Mtt(q) theta_t + Mtf(q).q_t`` [kg m^2/s].
 
     Conserved when the hub is free and no torque acts (theta is cyclic).
 
-    Parameters
-    ----------
-    terms : InertiaTerms
-        The kinetic tensors.
-    q : array_like
-        ``(..., N+1)`` coordinates [m, rad].
-    qdot : array_like
-        ``(..., N+1)`` velocities [m/s, rad/s].
+    {section_state_terms}
 
     Returns
     -------
@@ -260,6 +241,7 @@ def angular_momentum(terms: InertiaTerms, q: np.ndarray, qdot: np.ndarray) -> np
     return np.einsum("...j,...j->...", m[..., -1, :], np.asarray(qdot, dtype=float))
 
 
+@filldoc
 def stiffness_at_rate(terms: InertiaTerms, stiffness: np.ndarray, hub_rate: float) -> np.ndarray:
     """Effective stiffness of the beam on a hub turning at the constant rate Omega [N/m].
 
@@ -268,8 +250,7 @@ def stiffness_at_rate(terms: InertiaTerms, stiffness: np.ndarray, hub_rate: floa
 
     Parameters
     ----------
-    terms : InertiaTerms
-        The kinetic tensors.
+    {inertia_terms}
     stiffness : numpy.ndarray
         ``(..., N, N)`` elastic stiffness K [N/m].
     hub_rate : float

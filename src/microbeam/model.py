@@ -261,9 +261,7 @@ class HubBeamModel(Batched):
     def potential_energy(self, q: np.ndarray) -> np.ndarray:
         """Potential energy U of eq. (1) in modal coordinates [J].
 
-        Parameters
-        ----------
-        {q_model}
+        {section_q_model}
 
         Returns
         -------
@@ -275,13 +273,11 @@ class HubBeamModel(Batched):
         quart = np.einsum("...rstu,...r,...s,...t,...u->...", self.quartic, qf, qf, qf, qf)
         return quad + quart
 
+    @filldoc
     def kinetic_energy(self, qdot: np.ndarray) -> np.ndarray:
         """Kinetic energy T of eq. (2), ``1/2 qdot^T M qdot`` [J].
 
-        Parameters
-        ----------
-        qdot : array_like
-            ``(..., N+1)`` generalised velocities [m/s, rad/s].
+        {section_qdot_model}
 
         Returns
         -------
@@ -296,9 +292,7 @@ class HubBeamModel(Batched):
     def tip_deflection(self, q: np.ndarray) -> np.ndarray:
         """Tip deflection w(L) = sum_r phi_r(L) q_r relative to the hub frame [m] (eq. 3).
 
-        Parameters
-        ----------
-        {q_model}
+        {section_q_model}
 
         Returns
         -------

@@ -5,7 +5,9 @@ gains :data:`~microbeam.control.gains.DEFAULT_GAINS` and the paper's initial
 condition (q_f = 1e-7 m, everything else zero, :func:`~microbeam.simulate.initial_state`):
 
 * Figure 2: no damping injection (omegabar = 0): the shaped energy is constant
-  and the equilibrium is a centre;
+  and the equilibrium is a centre with two frequencies, so the trajectory stays on the
+  invariant set of constant E-hat and its phase plane of q_f is a band of nested ellipses
+  (two-frequency motion), not a closed orbit;
 * Figure 3: damping injected: vibration and energy decay to zero, stable focus;
 * Figure 4: fixed gains, beam-length error l~ applied to the plant only as a
   relative change of L: l~ = -0.06, -0.07, -0.09.
@@ -21,27 +23,26 @@ apart from the independent outcomes.
 
 from __future__ import annotations
 
-import itertools
 import json
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 import xarray as xr
 
 from microbeam import __version__
-from microbeam.closed_loop import linearize
 from microbeam.control.gains import DEFAULT_GAINS, Gains
-from microbeam.control.lagrangian import ControlledLagrangian, design_controlled_lagrangian
+from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.docstrings import filldoc
-from microbeam.io import to_jsonable, write_json_atomic, write_netcdf_atomic
+from microbeam.io import make_dirs_durable, to_jsonable, write_json_atomic, write_netcdf_atomic
 from microbeam.model import HubBeamModel
 from microbeam.plant import Plant
 from microbeam.progress import progress_bar
-from microbeam.robustness.calibration import critical_lower_length
-from microbeam.robustness.critical import critical_perturbations
-from microbeam.simulate import initial_state, simulate
+from microbeam.report import write_report
+from microbeam.reproduce_claims import figure2_run, figure3_run, figure4_claims, figure4_run
+from microbeam.response_analysis import envelope_rate
+from microbeam.simulate import initial_state
 
 __all__ = [
     "BASES",
@@ -51,6 +52,7 @@ __all__ = [
     "envelope_rate",
     "main_summary_lines",
     "reproduce",
+    "reproduction_figures",
     "run_reproduction",
     "write_reproduction",
 ]
@@ -95,11 +97,13 @@ class Reproduction:
     gains : Gains
         Gains of Figures 3 and 4 (Figure 2 uses omegabar = 0).
     model : HubBeamModel
-        The design model (and nominal plant).
+        The design model (the paper's one-mode model).
     settings : ReproduceSettings
         Horizons and tolerances.
     seconds : float
         Wall time of the computation [s].
+    plant : Plant or None
+        The plant the claims were judged on (None: the design model itself).
     """
 
     datasets: dict[str, xr.Dataset]
@@ -109,6 +113,7 @@ class Reproduction:
     model: HubBeamModel
     settings: ReproduceSettings
     seconds: float = 0.0
+    plant: Plant | None = None
 
     def summary(self, files: list[str] | None = None) -> dict:
         """The content of ``summary.json``.
@@ -124,6 +129,7 @@ class Reproduction:
             Claims, their bases, gains, device, settings, files, run time and version.
         """
         s = self.settings
+        plant = self.plant or Plant.from_model(self.model)
         return {
             "claims": list(self.claims),
             "all_hold": all(c["holds"] for c in self.claims),
@@ -133,6 +139,8 @@ class Reproduction:
             "gains_si": self.gains.to_si(self.model).to_dict(),
             "device": self.model.device.to_dict(),
             "theory": self.model.theory,
+            "plant": {"kinetics": plant.model.kinetics, "nonlinearity": plant.model.nonlinearity,
+                      "n_modes": plant.n_modes},
             "initial_condition": {"q_f_m": s.q_f0, "q_theta_rad": 0.0, "velocities": 0.0,
                                   "note": "the paper's 'q_f = 1e-7 um' read as 1e-7 m (docs/model.md)"},
             "settings": asdict(s),
@@ -142,145 +150,25 @@ class Reproduction:
         }
 
 
-def envelope_rate(ds: xr.Dataset, *, max_amplitude: float | None = None) -> float:
-    """Exponential growth (> 0) or decay (< 0) rate of the q_f envelope [1/s].
-
-    The record is cut into windows of about two periods of the dominant
-    oscillation; the log of each window's peak |q_f| is fitted by a line over
-    the second half of the record (after the transient of the faster modes),
-    using only windows whose peak stays below ``max_amplitude`` (to stay in
-    the linear regime when the response grows).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A simulation result.
-    max_amplitude : float, optional
-        Largest peak [m] used in the fit.
-
-    Returns
-    -------
-    float
-        The fitted rate [1/s].
-    """
-    t = ds.time.values
-    q = ds.q_f.isel(mode=0).values
-    zero = np.flatnonzero(np.diff(np.signbit(q)))
-    period = 2 * np.median(np.diff(t[zero])) if zero.size > 4 else (t[-1] - t[0]) / 20
-    edges = np.arange(t[0], t[-1], 2 * period)
-    idx = np.searchsorted(t, edges)
-    peaks = np.array([np.abs(q[a:b]).max() for a, b in itertools.pairwise(idx) if b > a])
-    centres = 0.5 * (edges[:-1] + edges[1:])[: peaks.size]
-    keep = np.arange(peaks.size) >= peaks.size // 2
-    if max_amplitude is not None:
-        early = peaks < max_amplitude
-        if early.sum() >= 4:
-            keep = early & (np.arange(peaks.size) >= min(2, peaks.size - 1))
-    slope = np.polyfit(centres[keep], np.log(peaks[keep]), 1)[0]
-    return float(slope)
-
-
-def _claim(figure: str, claim: str, quantity: str, value, holds: bool, basis: str = "independent") -> dict:
-    return {"figure": figure, "claim": claim, "quantity": quantity, "value": value, "holds": bool(holds),
-            "basis": basis}
-
-
-def _figure2(model, plant, x0, gains, s) -> tuple[xr.Dataset, list[dict]]:
-    c2 = design_controlled_lagrangian(model, gains.replace(omegabar=0.0))
-    ds = simulate(plant, c2, x0, s.t_fig2, rtol=s.rtol, atol=s.atol, n_save=s.n_save)
-    e = ds.energy.values
-    drift = float(np.max(np.abs(e - e[0])) / e[0])
-    centre = float(np.max(np.abs(linearize(plant, c2).eigenvalues.real)) / model.omega1)
-    q = np.abs(ds.q_f.isel(mode=0).values)
-    tenth = q.size // 10
-    amp_ratio = float(q[-tenth:].max() / q[:tenth].max())
-    return ds, [
-        _claim("2", "total energy of the closed loop remains constant (Fig. 2c)",
-               "max |E-hat(t) - E-hat(0)| / E-hat(0)", drift, drift < 1e-6),
-        _claim("2", "the matched equilibrium is a centre (undamped)",
-               "max |Re(lambda)| / omega_1 of the linearised loop", centre, centre < 1e-9, "by-construction"),
-        _claim("2", "the phase plane of q_f is a closed orbit (Fig. 2d)",
-               "peak |q_f| in the last tenth / first tenth of the record", amp_ratio,
-               abs(amp_ratio - 1) < 0.05),
-    ]
-
-
-def _figure3(plant, x0, ctrl, s) -> tuple[xr.Dataset, list[dict]]:
-    ds = simulate(plant, ctrl, x0, s.t_fig3, rtol=s.rtol, atol=s.atol, n_save=s.n_save)
-    e3 = ds.energy.values
-    decay = float(e3[-1] / e3[0])
-    rise = float(np.max(np.diff(e3)) / e3[0])
-    q3 = np.abs(ds.q_f.isel(mode=0).values)
-    qfin = float(q3[-(q3.size // 10):].max() / s.q_f0)
-    th = np.abs(ds.q_theta.values)
-    th_ratio = float(th[-1] / th.max())
-    ev3 = linearize(plant, ctrl).eigenvalues
-    slow = ev3[np.argmax(ev3.real)]
-    focus = bool(np.all(ev3.real < 0) and abs(slow.imag) > 0)
-    return ds, [
-        _claim("3", "beam vibration decays toward zero (Fig. 3a)",
-               "peak |q_f| over the last tenth / q_f(0)", qfin, qfin < 1e-2),
-        _claim("3", "the total energy of the closed loop decays toward zero (Fig. 3c)",
-               "E-hat(t_end) / E-hat(0) (decay factor)", decay, decay < 1e-3),
-        _claim("3", "the energy never increases, dE-hat/dt = -omega (W-hat^T qdot)^2 <= 0 (eq. 16)",
-               "max_k (E-hat(t_k+1) - E-hat(t_k)) / E-hat(0)", rise, rise <= 1e-9),
-        _claim("3", "the hub angle is regulated (Fig. 3b)",
-               "|q_theta(t_end)| / max |q_theta|", th_ratio, th_ratio < 1e-2),
-        _claim("3", "the equilibrium becomes a stable focus after damping injection",
-               "slowest eigenvalue of the linearised loop [1/s]",
-               {"real": float(slow.real), "imag": float(slow.imag)}, focus),
-    ]
-
-
-def _figure4_run(model, plant, x0, ctrl, dl, s) -> tuple[xr.Dataset, str, dict]:
-    expected = {-0.06: "asymptotically stable", -0.07: "stable", -0.09: "unstable"}[dl]
-    p4 = plant.perturbed("length", dl)
-    ds = simulate(p4, ctrl, x0, s.t_fig4, rtol=s.rtol, atol=s.atol, n_save=s.n_save)
-    rate = envelope_rate(ds, max_amplitude=0.3 * model.device.thickness)
-    lin = linearize(p4, ctrl).max_real
-    want_growth = expected == "unstable"
-    claim = _claim("4", f"l~ = {dl:+.2f}: {expected}",
-                   "growth rate of the q_f envelope from the nonlinear run [1/s] "
-                   "(linearised max Re(lambda) beside it)",
-                   {"nonlinear": rate, "linearised": lin},
-                   (rate > 0 and lin > 0) if want_growth else (rate < 0 and lin < 0), "calibrated")
-    label = f"$\\tilde l$ = {dl:+.2f} ({expected}; rate {rate:+.0f} 1/s)"
-    return ds, label, claim
-
-
-def _figure4_claims(model: HubBeamModel, ctrl: ControlledLagrangian, gains: Gains) -> list[dict]:
-    crit = critical_perturbations(model, ctrl, "length", delta_range=(-0.3, 0.3), n_grid=121)
-    lower = crit.lower.delta if crit.lower else None
-    variants = [(0.1, 0.05), (10.0, 0.05), (0.1, 2.0), (10.0, 2.0)]
-    crits = [critical_lower_length(gains.replace(epsbar=eb, omegabar=ob), model) for eb, ob in variants]
-    spread = float(np.nanmax(np.abs(np.array(crits) - lower))) if lower is not None else float("nan")
-    agreement = crit.agreement()
-    return [
-        _claim("4",
-               "stable for l~ beyond -0.07, unstable below -0.08: the critical l~ lies in (-0.08, -0.07)",
-               "critical relative length error (eigenvalues, Brent to 1e-6)",
-               {"critical": lower, "crossing": crit.lower.crossing if crit.lower else None,
-                "frequency_rad_s": crit.lower.frequency_rad_s if crit.lower else None},
-               lower is not None and -0.08 < lower < -0.07, "calibrated"),
-        _claim("4", "eps and omega do not contribute to robust stability (section 4)",
-               "max |critical l~(epsbar, omegabar) - critical l~(default)| over epsbar in {0.1, 10}, "
-               "omegabar in {0.05, 2}", spread, spread < 1e-4),
-        _claim("4", "eq. (34): positive definiteness of the mapped Hessian decides robust stability",
-               "grid points in l~ in [-0.3, 0.3] where eq. (34) says stable but the eigenvalues say unstable",
-               agreement, agreement["paper_fails"] == 0),
-    ]
-
-
 @filldoc
 def run_reproduction(*, settings: ReproduceSettings | None = None, gains: Gains = DEFAULT_GAINS,
-                     progress: bool = False) -> Reproduction:
+                     progress: bool = False, kinetics: str = "paper",
+                     nonlinearity: str = "stretching") -> Reproduction:
     """Run the simulations of Figures 2–4 and evaluate every claim of section 5 (no files written).
+
+    The controller is designed on the paper's one-mode model (eqs. 1–4); the claims are judged on
+    the one-mode Table-1 plant with ``kinetics`` and ``nonlinearity`` (the paper's own plant by
+    default; docs/high_fidelity.md).
 
     Parameters
     ----------
     {settings}
     {reproduce_gains}
     {progress}
+    kinetics : str
+        Kinetic energy of the plant: ``paper`` (eq. 2), ``conventional`` or ``full``.
+    nonlinearity : str
+        Cubic of the plant: ``stretching`` (eq. 1), ``inextensible`` or ``linear``.
 
     Returns
     -------
@@ -289,34 +177,40 @@ def run_reproduction(*, settings: ReproduceSettings | None = None, gains: Gains 
     """
     s = settings or ReproduceSettings()
     model = HubBeamModel.from_device()
-    plant = Plant.from_model(model)
+    plant = Plant.from_device(model.device, 1, model.theory, kinetics=kinetics, nonlinearity=nonlinearity)
     x0 = initial_state(plant, q_f=s.q_f0)
     start = time.perf_counter()
     datasets: dict[str, xr.Dataset] = {}
     claims: list[dict] = []
     labels: list[str] = []
     with progress_bar(progress, 4 + len(FIG4_LENGTH_ERRORS), "reproducing section 5") as advance:
-        datasets["figure2"], c = _figure2(model, plant, x0, gains, s)
+        datasets["figure2"], c = figure2_run(model, plant, x0, gains, s)
         claims += c
         advance(1)
         ctrl = design_controlled_lagrangian(model, gains)
-        datasets["figure3"], c = _figure3(plant, x0, ctrl, s)
+        datasets["figure3"], c = figure3_run(plant, x0, ctrl, s)
         claims += c
         advance(1)
         for dl in FIG4_LENGTH_ERRORS:
-            ds, label, claim = _figure4_run(model, plant, x0, ctrl, dl, s)
+            ds, label, claim = figure4_run(model, plant, x0, ctrl, dl, s)
             datasets[f"figure4_{dl:+.2f}"] = ds
             labels.append(label)
             claims.append(claim)
             advance(1)
-        claims += _figure4_claims(model, ctrl, gains)
+        claims += figure4_claims(model, ctrl, gains, plant=plant)
         advance(2)
     return Reproduction(datasets=datasets, fig4_labels=tuple(labels), claims=tuple(claims), gains=gains,
-                        model=model, settings=s, seconds=time.perf_counter() - start)
+                        model=model, settings=s, seconds=time.perf_counter() - start, plant=plant)
 
 
-def write_reproduction(result: Reproduction, out: str | Path) -> dict:
-    """Draw the figures and write them, the datasets and ``summary.json`` into ``out`` (atomically).
+def write_reproduction(result: Reproduction, out: str | Path, *,
+                       on_write: Callable[[str], object] | None = None) -> dict:
+    """Draw the figures; write them, the datasets, ``summary.json`` and ``report.html`` into ``out``.
+
+    Every file is written atomically and durably; ``report.html`` is
+    :func:`microbeam.report.write_report`. Figures 2 and 3 share their units, as do the rows of
+    Figure 4; the datasets are named after their figure and, for Figure 4, the signed length
+    error (``figure4_-0.06.nc``).
 
     Parameters
     ----------
@@ -324,37 +218,79 @@ def write_reproduction(result: Reproduction, out: str | Path) -> dict:
         The result of :func:`run_reproduction`.
     out : str or Path
         Output directory (created).
+    on_write : callable, optional
+        Called with each file's path once it is complete (the CLI reports them on Ctrl-C).
 
     Returns
     -------
     dict
         The summary written to ``summary.json`` (with the list of files).
     """
-    from microbeam.figures import plot_figure4, plot_response, save_figure
+    from microbeam.figures import save_figure
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    make_dirs_durable(out)
     files: list[str] = []
-    g2 = result.gains.replace(omegabar=0.0)
-    files += save_figure(plot_response(result.datasets["figure2"], title="Figure 2: CL control without "
-                                       f"damping injection ({g2})"), out / "figure2")
-    files += save_figure(plot_response(result.datasets["figure3"], title="Figure 3: CL control with damping "
-                                       f"injection ({result.gains})", log_energy=True), out / "figure3")
-    fig4 = [result.datasets[f"figure4_{dl:+.2f}"] for dl in FIG4_LENGTH_ERRORS]
-    files += save_figure(plot_figure4(fig4, list(result.fig4_labels), title="Figure 4: fixed gains, "
-                                      "beam-length error on the plant"), out / "figure4")
+
+    def done(paths: list[str]) -> None:
+        for f in paths:
+            files.append(str(f))
+            if on_write is not None:
+                on_write(str(f))
+
+    for stem, fig in reproduction_figures(result).items():
+        done(save_figure(fig, out / stem))
     for stem, ds in result.datasets.items():
-        name = stem if not stem.startswith("figure4_") else f"figure4_{abs(float(stem[8:])):.2f}"
-        write_netcdf_atomic(ds, out / f"{name}.nc")
-        files.append(str(out / f"{name}.nc"))
-    summary = result.summary(files)
+        write_netcdf_atomic(ds, out / f"{stem}.nc")  # figure4_-0.06.nc: the sign is kept
+        done([str(out / f"{stem}.nc")])
+    summary = result.summary([*files, str(out / "report.html")])
     write_json_atomic(summary, out / "summary.json")
+    if on_write is not None:
+        on_write(str(out / "summary.json"))
+    write_report(summary, out / "report.html")
+    if on_write is not None:
+        on_write(str(out / "report.html"))
     return summary
+
+
+def reproduction_figures(result: Reproduction) -> dict:
+    """Figures 2, 3 and 4 of a reproduction (Figures 2 and 3 in shared units; Figure 4's title
+    names the fixed gains).
+
+    Parameters
+    ----------
+    result : Reproduction
+        The result of :func:`run_reproduction`.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        ``figure2``, ``figure3``, ``figure4``.
+    """
+    from microbeam.figures import plot_figure4, plot_response, response_units
+
+    g2 = result.gains.replace(omegabar=0.0)
+    plant = result.plant.model if result.plant is not None else result.model
+    on = ("" if (plant.kinetics, plant.nonlinearity) == ("paper", "stretching")
+          else f"\non the {plant.kinetics} x {plant.nonlinearity} plant")
+    units = response_units([result.datasets["figure2"], result.datasets["figure3"]])
+    fig4 = [result.datasets[f"figure4_{dl:+.2f}"] for dl in FIG4_LENGTH_ERRORS]
+    return {
+        "figure2": plot_response(result.datasets["figure2"], units=units,
+                                 title=f"Figure 2: CL control without damping injection ({g2}){on}"),
+        "figure3": plot_response(result.datasets["figure3"], units=units, log_energy=True,
+                                 title=f"Figure 3: CL control with damping injection ({result.gains}){on}"),
+        "figure4": plot_figure4(fig4, list(result.fig4_labels),
+                                title=f"Figure 4: fixed gains ({result.gains}), beam-length error on the "
+                                      f"plant only{on}"),
+    }
 
 
 @filldoc
 def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = None,
-              gains: Gains = DEFAULT_GAINS, progress: bool = True) -> dict:
+              gains: Gains = DEFAULT_GAINS, progress: bool = True,
+              on_write: Callable[[str], object] | None = None, kinetics: str = "paper",
+              nonlinearity: str = "stretching") -> dict:
     """Reproduce Figures 2–4 and write figures, datasets and ``summary.json`` into ``out``.
 
     Parameters
@@ -364,13 +300,30 @@ def reproduce(out: str | Path = "out", *, settings: ReproduceSettings | None = N
     {settings}
     {reproduce_gains}
     {progress}
+    on_write : callable, optional
+        Called with each file's path once it is complete.
+    kinetics, nonlinearity : str
+        The plant the claims are judged on (:func:`run_reproduction`).
 
     Returns
     -------
     dict
         The summary written to ``summary.json``.
     """
-    return write_reproduction(run_reproduction(settings=settings, gains=gains, progress=progress), out)
+    result = run_reproduction(settings=settings, gains=gains, progress=progress, kinetics=kinetics,
+                              nonlinearity=nonlinearity)
+    return write_reproduction(result, out, on_write=on_write)
+
+
+def _rounded(obj):
+    """Floats to 6 significant digits (text output; summary.json keeps full precision)."""
+    if isinstance(obj, dict):
+        return {k: _rounded(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_rounded(v) for v in obj]
+    if isinstance(obj, float):
+        return float(f"{obj:.6g}")
+    return obj
 
 
 def main_summary_lines(summary: dict) -> list[str]:
@@ -391,5 +344,5 @@ def main_summary_lines(summary: dict) -> list[str]:
         mark = "holds" if c["holds"] else "DOES NOT HOLD"
         basis = "" if c["basis"] == "independent" else f" [{c['basis']}]"
         lines.append(f"Fig. {c['figure']}: {c['claim']} -- {c['quantity']} = "
-                     f"{json.dumps(to_jsonable(c['value']))} -> {mark}{basis}")
+                     f"{json.dumps(_rounded(to_jsonable(c['value'])))} -> {mark}{basis}")
     return lines

@@ -4,7 +4,7 @@ The equations integrated are eq. (4) (N modes) of the plant with the torque
 of the controller (eq. 15 for the controlled Lagrangian), in the
 nondimensional variables of :class:`~microbeam.scaling.Scales`. Methods come
 from a registry (:data:`microbeam.integrate.METHODS`): the compiled Dormand–Prince
-5(4) engine (``"dopri5"``, default) and :mod:`scipy.integrate` references
+8(5,3) (``"dop853"``, default) and 5(4) (``"dopri5"``) engines and :mod:`scipy.integrate` references
 (``"scipy-DOP853"``, ``"scipy-RK45"``, ``"scipy-Radau"``, ``"scipy-LSODA"``), all with
 the same :class:`~microbeam.integrate.SolverOptions`. Tolerances are in the
 nondimensional units.
@@ -21,7 +21,7 @@ from microbeam import __version__
 from microbeam.closed_loop import Controller, nondim_system
 from microbeam.errors import ParameterError
 from microbeam.feedback import embed_coordinates
-from microbeam.integrate import METHODS, SolverOptions, run_method
+from microbeam.integrate import METHODS, SolverOptions, run_method, state_derivatives
 from microbeam.plant import Plant, as_plant
 
 __all__ = ["METHODS", "initial_state", "simulate"]
@@ -132,10 +132,13 @@ def simulate(
     s_end = float(t_end) / sc.time
     s_save = np.linspace(0.0, s_end, int(n_save))
     run = run_method(loop.system, sc.to_nondim(x0), s_end, s_save, opts)
-    x = sc.to_si(run.y_save[: run.n_valid])
+    y = run.y_save[: run.n_valid]
+    x = sc.to_si(y)
     q, qd = x[:, :n], x[:, n:]
     tau = law.torque(q, qd)
-    qdd = np.linalg.solve(model.mass_matrix, (np.outer(tau, np.eye(n)[-1]) - model.elastic_force(q)).T).T
+    # accelerations from the integrated vector field itself (compiled, one pass over the samples)
+    ydot, _ = state_derivatives(loop.system, run.t_save[: run.n_valid], y)
+    qdd = ydot[:, n:] * (sc.state[n:] / sc.time)
     pm = embed_coordinates(controller.model.n_modes, p.n_modes)
     qc, qdc, qddc = q @ pm.T, qd @ pm.T, qdd @ pm.T
     energy = controller.energy(qc, qdc)
@@ -183,9 +186,44 @@ def simulate(
         "n_rejected": run.n_rejected,
         "n_fev": run.n_fev,
     }
-    return xr.Dataset(
-        data,
-        coords={"time": ("time", time, {"units": "s"}),
-                "mode": ("mode", np.arange(1, p.n_modes + 1))},
-        attrs=attrs,
-    )
+    coords = {"time": ("time", time, {"units": "s", "long_name": "time"}),
+              "mode": ("mode", np.arange(1, p.n_modes + 1),
+                       {"units": "1", "long_name": "mode number r of the assumed modes (eq. 3)"})}
+    return dataset(data, coords, attrs)
+
+
+def dataset(data: dict, coords: dict, attrs: dict) -> xr.Dataset:
+    """``xarray.Dataset(data, coords=coords, attrs=attrs)`` built directly (a quarter of the time).
+
+    Every variable is given as ``(dims, values, attrs)`` with dimensions among the 1-D
+    ``coords`` (each its own index), so nothing needs aligning or merging: the variables and
+    indexes are built and handed to xarray's internal constructor. Should that constructor
+    change, the public one is used (``tests/integrate/test_simulate.py`` checks both agree).
+
+    Parameters
+    ----------
+    data : dict
+        Name -> ``(dims, values, attrs)`` of the data variables.
+    coords : dict
+        Name -> ``(name, values, attrs)`` of the 1-D dimension coordinates.
+    attrs : dict
+        Dataset attributes.
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset.
+    """
+    try:
+        import pandas as pd
+        from xarray.indexes import PandasIndex
+
+        variables = {k: xr.Variable(d, v, a) for k, (d, v, a) in data.items()}
+        indexes = {}
+        for k, (d, v, a) in coords.items():
+            variables[k] = xr.IndexVariable(d, v, a)
+            indexes[k] = PandasIndex(pd.Index(v, name=k), k)
+        dims = {k: len(v) for k, (_, v, _) in coords.items()}
+        return xr.Dataset._construct_direct(variables, set(coords), dims, attrs, indexes)
+    except (AttributeError, ImportError, TypeError):  # pragma: no cover - another xarray
+        return xr.Dataset(data, coords=coords, attrs=attrs)

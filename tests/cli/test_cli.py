@@ -204,7 +204,7 @@ def test_simulate_baseline_controllers(run, kind):
 
 
 def test_simulate_text_output(run):
-    """The text table shows every entry of the JSON summary, in order and to full precision."""
+    """The text table shows every entry of the JSON summary, in order, numbers to 6 digits."""
     code, out, err = run("simulate", "--t-end", "2e-4")
     assert code == 0, err
     code, js, err = run("simulate", "--t-end", "2e-4", "--json")
@@ -229,11 +229,13 @@ def test_simulate_text_output(run):
         elif isinstance(value, int):
             assert int(text) == value, key
         elif isinstance(value, float):
-            assert float(text) == value, key  # printed with repr: the same double
+            assert float(text) == pytest.approx(value, rel=5e-6), key  # 6 significant digits
+            assert len(text.lstrip("-").replace(".", "").split("e")[0]) <= 7, (key, text)
         else:
             assert text == " ".join(value.split()), key
     assert d["status"] == "success" and d["controller"] == "controlled-lagrangian" and d["n_modes"] == 1
     assert d["t_final_s"] == pytest.approx(2e-4, rel=1e-12) and d["q_f_peak_m"] == 1e-7
+    assert d["t_stop_s"] == pytest.approx(2e-4, rel=1e-12)
     assert 0 < d["energy_ratio"] < 1 and d["n_accepted"] > 0
 
 
@@ -321,7 +323,8 @@ FAKE_SUMMARY = {
 def fake_reproduce(monkeypatch):
     calls = []
 
-    def fake(out, *, settings=None, gains=DEFAULT_GAINS, progress=True):
+    def fake(out, *, settings=None, gains=DEFAULT_GAINS, progress=True, on_write=None, kinetics="paper",
+             nonlinearity="stretching"):
         calls.append({"out": Path(out), "progress": progress})
         return FAKE_SUMMARY
 

@@ -90,8 +90,11 @@ def test_robustness_bad_plot_suffix(cli_error, tmp_path):
 
 
 def test_robustness_unwritable_plot(cli_error, tmp_path):
-    cli_error(["robustness", "--param", "length", *FAST, "--plot",
-                          str(tmp_path / "missing" / "r.png")], 2, "cannot write --plot")
+    """A --plot below a file cannot be created: refused before the analysis (missing directories
+    are created, tests/cli/test_cli_hardening.py)."""
+    (tmp_path / "f").write_text("x")
+    cli_error(["robustness", "--param", "length", *FAST, "--plot", str(tmp_path / "f" / "r.png")], 2,
+              "is a file, not a directory")
 
 
 def test_robustness_invalid_gains_exit_3(cli_error):

@@ -38,12 +38,12 @@ def test_figures_and_datasets_exist_with_right_magic(reproduction):
     for stem in ("figure2", "figure3", "figure4"):
         assert (out / f"{stem}.png").read_bytes()[:8] == PNG
         assert (out / f"{stem}.pdf").read_bytes()[:5] == PDF
-    for name in ["figure2.nc", "figure3.nc", *[f"figure4_{abs(d):.2f}.nc" for d in FIG4_LENGTH_ERRORS]]:
+    for name in ["figure2.nc", "figure3.nc", *[f"figure4_{d:+.2f}.nc" for d in FIG4_LENGTH_ERRORS]]:
         assert (out / name).read_bytes()[:8].startswith(NETCDF), name
     for f in summary["files"]:
         assert Path(f).is_file(), f
         assert Path(f).stat().st_size > 1000
-    assert len(summary["files"]) == 6 + 2 + len(FIG4_LENGTH_ERRORS)
+    assert len(summary["files"]) == 6 + 2 + len(FIG4_LENGTH_ERRORS) + 1  # + report.html
     # nothing half-written left behind (atomic writes)
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
 
@@ -74,7 +74,7 @@ def test_datasets_on_disk_are_the_runs(reproduction):
         assert json.loads(ds2.attrs["gains"])["omegabar"] == 0.0
         assert ds2.attrs["status"] == "success"
         assert float(ds2.q_f.isel(mode=0, time=0)) == 1e-7
-    with xr.open_dataset(out / "figure4_0.09.nc") as ds4:
+    with xr.open_dataset(out / "figure4_-0.09.nc") as ds4:
         assert json.loads(ds4.attrs["plant"])["perturbation"] == {"length": -0.09}
         assert json.loads(ds4.attrs["gains"]) == DEFAULT_GAINS.to_dict()
 
@@ -125,7 +125,7 @@ def test_figure4_growth_rate_signs(reproduction, dl, grows):
     assert c["holds"] is True
     # the envelope rate of the nonlinear run is close to the linearised rate
     assert rate == pytest.approx(lin, rel=0.1)
-    with xr.open_dataset(out / f"figure4_{abs(dl):.2f}.nc") as ds:
+    with xr.open_dataset(out / f"figure4_{dl:+.2f}.nc") as ds:
         assert envelope_rate(ds, max_amplitude=0.9e-6) == pytest.approx(rate, rel=1e-9)
 
 
@@ -185,7 +185,7 @@ def test_written_files_are_the_computed_result(reproduction_result):
     assert [c["claim"] for c in summary["claims"]] == [c["claim"] for c in result.claims]
     assert set(result.datasets) == {"figure2", "figure3", *(f"figure4_{d:+.2f}" for d in FIG4_LENGTH_ERRORS)}
     for stem, ds in result.datasets.items():
-        name = stem if stem in ("figure2", "figure3") else f"figure4_{abs(float(stem[8:])):.2f}"
+        name = stem  # figure4_-0.06: the file keeps the sign of the length error
         with xr.open_dataset(out / f"{name}.nc") as back:
             back.load()
             xr.testing.assert_identical(back, ds)
@@ -201,9 +201,26 @@ def test_reproduce_is_run_then_write(reproduction_result, tmp_path, monkeypatch)
     calls = []
     monkeypatch.setattr(rp, "run_reproduction", lambda **kw: calls.append(("run", kw)) or result)
     monkeypatch.setattr(rp, "write_reproduction",
-                        lambda res, out: calls.append(("write", res, out)) or summary)
+                        lambda res, out, on_write=None: calls.append(("write", res, out)) or summary)
     settings = rp.ReproduceSettings(t_fig2=5e-4)
     gains = DEFAULT_GAINS.replace(epsbar=2.0)
-    assert rp.reproduce(tmp_path / "r", settings=settings, gains=gains, progress=False) is summary
-    assert calls == [("run", {"settings": settings, "gains": gains, "progress": False}),
+    assert rp.reproduce(tmp_path / "r", settings=settings, gains=gains, progress=False,
+                        kinetics="full", nonlinearity="inextensible") is summary
+    assert calls == [("run", {"settings": settings, "gains": gains, "progress": False,
+                              "kinetics": "full", "nonlinearity": "inextensible"}),
                      ("write", result, tmp_path / "r")]
+
+
+def test_reproduction_judged_on_the_full_plant():
+    """The paper's controller on the full x inextensible plant: its cubic is no longer matched."""
+    from microbeam.reproduce import run_reproduction
+
+    res = run_reproduction(kinetics="full", nonlinearity="inextensible")
+    by_claim = {c["claim"]: c for c in res.claims}
+    energy = by_claim["total energy of the closed loop remains constant (Fig. 2c)"]
+    assert not energy["holds"] and 5e-3 < energy["value"] < 5e-2  # 1.2 % against 2e-9 on the paper's plant
+    crit = next(c for c in res.claims if c["claim"].startswith("stable for l~ beyond -0.07"))
+    assert crit["holds"]
+    np.testing.assert_allclose(crit["value"]["critical"], -0.0750013, atol=1e-6)  # linearisation at rest
+    s = res.summary()
+    assert s["plant"] == {"kinetics": "full", "nonlinearity": "inextensible", "n_modes": 1}

@@ -3,30 +3,43 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 import typer
-from rich.table import Table
 
 from microbeam.cli.common import (
     AOpt,
     CliExitError,
     ConfigOpt,
+    DesignNonlinearityOpt,
     EpsOpt,
+    GainsFileOpt,
     JsonOpt,
+    KineticsOpt,
+    LengthScaleOpt,
     ModesOpt,
+    NonlinearityOpt,
     OmegaOpt,
     SiOpt,
     console,
     fmt,
     gains_from_cli,
     matrix_table,
+    output_file,
     print_json,
+    say,
     scenario_model,
+    table,
+    working,
+    wrote,
 )
 
 __all__ = ["design_cmd", "model_cmd"]
+
+#: Mode counts from which assembling the model takes long enough to show a progress bar.
+_SLOW_MODES = 12
 
 
 def model_cmd(
@@ -34,40 +47,63 @@ def model_cmd(
     modes: ModesOpt = None,
     theory: Annotated[str | None, typer.Option("--theory", help="paper, classical, couple-stress, "
                                                                "strain-gradient.")] = None,
-    length_scale: Annotated[float | None, typer.Option("--length-scale", help="Material length "
-                                                       "scale l [m] of the theory.")] = None,
+    length_scale: LengthScaleOpt = None,
+    kinetics: KineticsOpt = None,
+    nonlinearity: NonlinearityOpt = None,
+    hub_rate: Annotated[float | None, typer.Option(
+        "--hub-rate", help="Also give the in-plane bending frequencies about steady rotation at this hub "
+                           "rate [rad/s], hub driven (frequencies_rotating_rad_s).")] = None,
     as_json: JsonOpt = False,
+    mat: Annotated[Path | None, typer.Option("--mat", help="Also write M, K, the quartic tensor and the "
+                                             "linearised plant and closed loop (default gains) to a "
+                                             "MATLAB .mat file.")] = None,
 ) -> None:
     """Print the Rayleigh-Ritz model (eqs. 1-4): M, K, cubic coefficients, natural frequencies."""
-    model = scenario_model(config, modes, theory, length_scale)
-    summary = model.summary()
+    from microbeam.config import load_config
+    from microbeam.modes import check_n_modes
+
+    output_file(mat, "--mat", (".mat",))
+    if hub_rate is not None and not math.isfinite(hub_rate):
+        raise CliExitError(2, f"error: --hub-rate {hub_rate!r} must be a finite hub rate [rad/s], e.g. "
+                              f"--hub-rate 3e4.")
+    n = check_n_modes(modes if modes is not None else (load_config(config).modes or 1))
+    with working(not as_json and n >= _SLOW_MODES, f"assembling the {n}-mode model"):
+        model = scenario_model(config, n, theory, length_scale, kinetics=kinetics, nonlinearity=nonlinearity)
+    summary = model.summary(hub_rate)
+    if mat is not None:
+        from microbeam.export import write_model_mat
+
+        write_model_mat(mat, model)
+        wrote(mat)
     if as_json:
         print_json(summary)
         return
     d = model.device
-    console.print(f"[bold]Hub-microbeam model[/bold]: N = {model.n_modes} mode(s), theory "
-                  f"'{model.theory}', l = {d.length_scale:g} m, nu = {d.poisson_ratio:g}")
-    dt = Table(title="Device (SI)")
-    dt.add_column("parameter")
-    dt.add_column("value", justify="right")
-    dt.add_column("unit")
-    for k, v in d.to_dict().items():
-        dt.add_row(k, fmt(v), d.units()[k])
-    console.print(dt)
+    say(("Hub-microbeam model", "bold"), f": N = {model.n_modes} mode(s), theory '{model.theory}', "
+        f"kinetics '{model.kinetics}', nonlinearity '{model.nonlinearity}', l = {d.length_scale:g} m, "
+        f"nu = {d.poisson_ratio:g}")
+    console.print(table("Device (SI)", ("parameter", "value", "unit"),
+                        ((k, v, d.units()[k]) for k, v in d.to_dict().items())))
     console.print(matrix_table("Mass matrix M (q_1..q_N, q_theta)", model.mass_matrix, "SI"))
     console.print(matrix_table("Linear stiffness K", model.stiffness, "N/m"))
     if model.n_modes == 1:
-        console.print(f"K1 = {model.K1:.6e} N/m,  K2 = {model.K2:.6e} N/m^3 "
-                      f"(eq. 4: g_f = K1 q_f - K2 q_f^3; K2 < 0 means hardening)")
+        say(f"K1 = {model.K1:.6e} N/m,  K2 = {model.K2:.6e} N/m^3 "
+            f"(eq. 4: g_f = K1 q_f - K2 q_f^3; K2 < 0 means hardening)")
     else:
         diag = np.array([model.cubic_coefficients[r, r, r, r] for r in range(model.n_modes)])
         console.print(matrix_table("Cubic coefficients C_rrrr (force = C(q,q,q))", diag, "N/m^3"))
-    ft = Table(title="Natural frequencies")
-    for col in ("mode", "locked [rad/s]", "locked [Hz]", "free hub [rad/s]", "free hub [Hz]"):
-        ft.add_column(col, justify="right")
-    for r, (a, b) in enumerate(zip(model.frequencies_locked, model.frequencies_free_hub, strict=True)):
-        ft.add_row(str(r + 1), fmt(a), fmt(a / (2 * math.pi)), fmt(b), fmt(b / (2 * math.pi)))
-    console.print(ft)
+    pairs = zip(model.frequencies_locked, model.frequencies_free_hub, strict=True)
+    rows = [(str(r + 1), fmt(a), fmt(a / (2 * math.pi)), fmt(b), fmt(b / (2 * math.pi)))
+            for r, (a, b) in enumerate(pairs)]
+    console.print(table("Natural frequencies", ("mode", "locked [rad/s]", "locked [Hz]", "free hub [rad/s]",
+                                                 "free hub [Hz]"), rows))
+    if hub_rate is not None:
+        rot = summary["frequencies_rotating_rad_s"]
+        console.print(table(f"In-plane bending about steady rotation at {hub_rate:g} rad/s (hub driven, "
+                            f"kinetics '{model.kinetics}')", ("mode", "[rad/s]", "[Hz]"),
+                            ((str(r + 1), fmt(w), fmt(w / (2 * math.pi))) for r, w in enumerate(rot))))
+    if mat is not None:
+        say(f"wrote {mat}")
 
 
 def design_cmd(
@@ -76,6 +112,8 @@ def design_cmd(
     eps: EpsOpt = None,
     omega: OmegaOpt = None,
     si: SiOpt = False,
+    gains_file: GainsFileOpt = None,
+    design_nonlinearity: DesignNonlinearityOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Check controlled-Lagrangian gains (eqs. 21-26) and print the certificate."""
@@ -83,8 +121,8 @@ def design_cmd(
     from microbeam.control.certificate import check_gains
     from microbeam.control.lagrangian import design_controlled_lagrangian
 
-    model = scenario_model(config, 1, None, None)
-    gains = gains_from_cli(model, a, eps, omega, si)
+    model = scenario_model(config, 1, None, None, nonlinearity=design_nonlinearity, design=True)
+    gains = gains_from_cli(model, a, eps, omega, si, gains_file)
     chk = check_gains(model, gains)
     ctrl = design_controlled_lagrangian(model, gains, check=False)
     lin = linearize(model, ctrl)
@@ -94,23 +132,21 @@ def design_cmd(
     if as_json:
         print_json(out)
     else:
-        console.print(f"[bold]Controlled-Lagrangian design[/bold] on the Table-1-type model: {gains}")
-        console.print("SI gains: " + ", ".join(f"{k} = {v:.6e}" for k, v in out["gains_si"].items()))
-        t = Table(title="Stability conditions (eqs. 22-26)")
-        for col in ("eq.", "condition", "value (SI)", "margin", "holds"):
-            t.add_column(col)
-        for c in chk.conditions:
-            t.add_row(c.equation, c.expression, f"{c.value:.4e} {c.unit}", f"{c.margin:.4g}",
-                      "[green]yes[/green]" if c.holds else "[red]NO[/red]")
-        console.print(t)
-        console.print("Hessian (21) eigenvalues, SI (mixed units, only their signs mean something): "
-                      + ", ".join(f"{v:.4e}" for v in chk.hessian_eigenvalues))
-        console.print("Hessian (21) eigenvalues, nondimensional: "
-                      + ", ".join(f"{v:.4g}" for v in chk.hessian_eigenvalues_scaled))
+        say(("Controlled-Lagrangian design", "bold"), f" on the Table-1-type model: {gains}")
+        say("SI gains: " + ", ".join(f"{k} = {v:.6e}" for k, v in out["gains_si"].items()))
+        console.print(table("Stability conditions (eqs. 22-26)", ("eq.", "condition", "value (SI)", "margin",
+                                                                  "holds"),
+                            ((c.equation, c.expression, f"{c.value:.4e} {c.unit}", f"{c.margin:.4g}",
+                              ("yes", "green") if c.holds else ("NO", "red")) for c in chk.conditions),
+                            justify="left"))
+        say("Hessian (21) eigenvalues, SI (mixed units, only their signs mean something): "
+            + ", ".join(f"{v:.4e}" for v in chk.hessian_eigenvalues))
+        say("Hessian (21) eigenvalues, nondimensional: "
+            + ", ".join(f"{v:.4g}" for v in chk.hessian_eigenvalues_scaled))
         lo, hi = chk.convex_interval
-        console.print(f"U-hat strictly convex for {lo:.4g} m < q_f < {hi:.4g} m (-3 K2 q_f^2 kept)")
-        console.print("Nominal closed-loop eigenvalues [1/s]: "
-                      + ", ".join(f"{v.real:.5g}{v.imag:+.5g}j" for v in lin.eigenvalues))
+        say(f"U-hat strictly convex for {lo:.4g} m < q_f < {hi:.4g} m (-3 K2 q_f^2 kept)")
+        say("Nominal closed-loop eigenvalues [1/s]: "
+            + ", ".join(f"{v.real:.5g}{v.imag:+.5g}j" for v in lin.eigenvalues))
     if not chk.valid:
         raise CliExitError(3, "invalid gains, violated conditions:\n" + "\n".join(
             f"  {c.equation} {c.expression}: value {c.value:.4g} {c.unit} ({c.hint})"

@@ -1,9 +1,6 @@
-"""Robustness commands of the ``microbeam`` CLI (robustness, montecarlo, spillover).
-
-The commands only parse flags, call :mod:`microbeam.robustness` and print; the controller
-is always the controlled Lagrangian designed on the one-mode model (eq. 4) of the
-scenario, with the gains of ``--a/--eps/--omega`` (default
-:data:`microbeam.control.gains.DEFAULT_GAINS`).
+"""Robustness commands of the CLI (robustness, montecarlo, spillover): parse flags, call
+:mod:`microbeam.robustness`, print. The controller is the controlled Lagrangian designed on the
+scenario's one-mode model (eq. 4) with the gains of ``--a/--eps/--omega`` (default ``DEFAULT_GAINS``).
 """
 
 from __future__ import annotations
@@ -13,51 +10,61 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.markup import escape
-from rich.table import Table
 
 from microbeam.cli.common import (
+    NETCDF_SUFFIXES,
     AOpt,
-    CliExitError,
     ConfigOpt,
+    DesignNonlinearityOpt,
     EpsOpt,
+    GainsFileOpt,
     JsonOpt,
+    KineticsOpt,
+    NonlinearityOpt,
     OmegaOpt,
     SiOpt,
+    check_batch_memory,
     console,
     gains_from_cli,
+    output_figure,
+    output_file,
+    plants_per_batch,
     print_json,
+    say,
     scenario_model,
+    table,
+    working,
+    write_figure,
+    write_outputs,
 )
 from microbeam.errors import ParameterError
 
 PlantModesOpt = Annotated[int | None, typer.Option(
     "--modes", help="Modes N of the plant (the controller stays designed on the one-mode model); "
                     "default: model.modes of the config, else 1.")]
-RangeOpt = Annotated[tuple[float, float] | None, typer.Option(
-    "--range", help="LO HI: range of the relative change delta = (p - p0)/p0 searched, "
-                    "-1 < LO < 0 < HI (default -0.5 0.5).")]
+RangeOpt = Annotated[tuple[float, float] | None, typer.Option("--range", help=(
+    "LO HI: range of the relative change delta = (p - p0)/p0, -1 < LO < 0 < HI (default -0.5 0.5)."))]
 GridOpt = Annotated[int, typer.Option("--grid", help="Grid points in delta used to bracket the crossings.")]
 
-_PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
-
-def _design(config: Path | None, a, eps, omega, si: bool):
-    """Design model (one mode, theory of the config), gains and CL controller from the flags."""
+def _design(config: Path | None, a, eps, omega, si: bool, gains_file: Path | None = None,
+            nonlinearity: str | None = None):
+    """Design model (one mode, the config's theory, eq. 2 kinetics), gains and CL controller (flags)."""
     from microbeam.control.lagrangian import design_controlled_lagrangian
 
-    model = scenario_model(config, 1, None, None)
-    gains = gains_from_cli(model, a, eps, omega, si)
+    model = scenario_model(config, 1, None, None, nonlinearity=nonlinearity, design=True)
+    gains = gains_from_cli(model, a, eps, omega, si, gains_file)
     return model, gains, design_controlled_lagrangian(model, gains)
 
 
 def _plant_modes(config: Path | None, modes: int | None) -> int:
     from microbeam.config import load_config
+    from microbeam.modes import check_n_modes
 
     n = modes if modes is not None else (load_config(config).modes or 1)
     if n < 1:
         raise ParameterError(f"--modes {n} must be >= 1 (number of plant modes N).")
-    return int(n)
+    return check_n_modes(n)
 
 
 def _range(delta_range: tuple[float, float] | None) -> tuple[float, float]:
@@ -92,9 +99,13 @@ def robustness_cmd(
     eps: EpsOpt = None,
     omega: OmegaOpt = None,
     si: SiOpt = False,
+    gains_file: GainsFileOpt = None,
     modes: PlantModesOpt = None,
     delta_range: RangeOpt = None,
     grid: GridOpt = 201,
+    kinetics: KineticsOpt = None,
+    nonlinearity: NonlinearityOpt = None,
+    design_nonlinearity: DesignNonlinearityOpt = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="Write max Re(lambda) against delta with the "
                                               "critical points and the eq. (34) region (.png, .pdf, .svg).")]
     = None,
@@ -109,24 +120,31 @@ def robustness_cmd(
     refined to 1e-6. The paper's condition (eq. 34) is evaluated on the same
     grid (one-mode plant only). Exit status 3 for gains violating eq. (26).
     """
-    from microbeam.robustness import critical_perturbations, undamped_line_deltas
+    from microbeam import robustness  # looked up at call time (tests replace its functions)
+    from microbeam.robustness import undamped_line_deltas
 
-    if plot is not None and plot.suffix.lower() not in _PLOT_SUFFIXES:
-        raise ParameterError(
-            f"--plot {str(plot)!r} has suffix {plot.suffix!r}; use one of {', '.join(_PLOT_SUFFIXES)}."
-        )
+    output_figure(plot)
     lo, hi = _range(delta_range)
     n_plant = _plant_modes(config, modes)
-    model, gains, ctrl = _design(config, a, eps, omega, si)
-    res = critical_perturbations(model, ctrl, param, delta_range=(lo, hi), n_grid=grid, n_modes=n_plant)
+    check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
+    model, gains, ctrl = _design(config, a, eps, omega, si, gains_file, design_nonlinearity)
+    from microbeam.plant import Plant
+
+    plant = Plant.from_model(scenario_model(config, n_plant, None, None, kinetics=kinetics,
+                                            nonlinearity=nonlinearity))
+    with working(not as_json, f"robustness, {grid} plants, N = {n_plant}"):
+        res = robustness.critical_perturbations(model, ctrl, param, delta_range=(lo, hi), n_grid=grid,
+                                                plant=plant)
     out = res.to_dict()
     out["n_modes_plant"] = n_plant
+    out["kinetics"] = plant.model.kinetics
+    out["nonlinearity"] = plant.model.nonlinearity
     out["delta_range"] = [lo, hi]
     out["theory"] = model.theory
     out["omega1_rad_s"] = model.omega1
     out["gains"] = gains.to_dict()
     out["gains_si"] = gains.to_si(model).to_dict()
-    if n_plant == 1:
+    if n_plant == 1 and plant.model.kinetics == "paper":
         out["undamped_line_deltas"] = [
             {"delta": m.delta, "frequency_rad_s": m.frequency_rad_s}
             for m in undamped_line_deltas(model, ctrl, param, delta_range=(lo, hi))
@@ -138,30 +156,22 @@ def robustness_cmd(
 
         fig = Figure(figsize=(7.0, 4.6), layout="constrained")
         plot_robustness(res, fig.add_subplot(), omega1=model.omega1)
-        try:
-            fig.savefig(plot, dpi=150)
-        except OSError as exc:
-            raise CliExitError(
-                2, f"error: cannot write --plot {str(plot)!r}: {exc.strerror or exc}; check the directory."
-            ) from None
-        out["plot"] = str(plot)
+        out["plot"] = write_figure(fig, plot)
     if as_json:
         print_json(out)
         return
-    console.print(f"[bold]Robustness to {param}[/bold]: CL controller ({gains}) designed on the one-mode "
-                  f"model, plant with N = {n_plant} mode(s), theory '{model.theory}', delta in "
-                  f"[{lo:g}, {hi:g}] ({res.deltas.size} grid points)")
-    console.print("Nominal closed loop: " + ("[green]asymptotically stable[/green]" if res.nominal_stable
-                                             else "[red]not asymptotically stable[/red]"))
-    t = Table(title=f"Critical relative change of {param} (eigenvalues of the linearised loop)")
-    for col in ("side", "critical delta [-]", "crossing", "frequency [rad/s]", "frequency [Hz]"):
-        t.add_column(escape(col), justify="right" if col != "side" else "left")
-    for side, c in (("below 0", res.lower), ("above 0", res.upper)):
-        t.add_row(side, _fmt_delta(c), "-" if c is None else c.crossing, *_fmt_freq(c))
-    console.print(t)
+    say((f"Robustness to {param}", "bold"), f": CL controller ({gains}) designed on the one-mode model, "
+        f"plant with N = {n_plant} mode(s), theory '{model.theory}', delta in [{lo:g}, {hi:g}] "
+        f"({res.deltas.size} grid points)")
+    say("Nominal closed loop: ", ("asymptotically stable", "green") if res.nominal_stable
+        else ("not asymptotically stable", "red"))
+    console.print(table(f"Critical relative change of {param} (eigenvalues of the linearised loop)",
+                        ("side", "critical delta [-]", "crossing", "frequency [rad/s]", "frequency [Hz]"),
+                        ((side, _fmt_delta(c), "-" if c is None else c.crossing, *_fmt_freq(c))
+                         for side, c in (("below 0", res.lower), ("above 0", res.upper)))))
     pc = out["paper_condition"]
     if pc["applicable"]:
-        console.print(
+        say(
             f"Paper's condition eq. (34): holds on {pc['agree_stable'] + pc['paper_fails']} of "
             f"{res.deltas.size} grid points. Agrees (stable) {pc['agree_stable']}, agrees (unstable) "
             f"{pc['agree_unstable']}; holds although the loop is unstable (fails) {pc['paper_fails']} "
@@ -169,9 +179,9 @@ def robustness_cmd(
             f"(only sufficient) {pc['paper_only_sufficient']} {_span(pc['paper_only_sufficient_range'])}."
         )
     else:
-        console.print("Paper's condition eq. (34): not applicable (derived for the one-mode plant).")
+        say("Paper's condition eq. (34): not applicable (derived for the one-mode plant).")
     if plot is not None:
-        console.print(f"Plot written to {plot}")
+        say(f"Plot written to {plot}")
 
 
 def montecarlo_cmd(
@@ -187,9 +197,16 @@ def montecarlo_cmd(
     eps: EpsOpt = None,
     omega: OmegaOpt = None,
     si: SiOpt = False,
+    gains_file: GainsFileOpt = None,
     modes: PlantModesOpt = None,
     interval: Annotated[str, typer.Option("--interval", help="Confidence interval: wilson or "
                                           "clopper-pearson.")] = "wilson",
+    confirm: Annotated[str | None, typer.Option(
+        "--confirm", help="Confirm the linear verdicts by nonlinear simulation (batched engine): 'all' "
+                          "samples, or N samples stratified over the linear margin; reports disagreements.")]
+    = None,
+    confirm_periods: Annotated[float, typer.Option(
+        "--confirm-periods", help="Horizon of the confirming runs in periods 2 pi/omega_1 [-].")] = 50.0,
     as_json: JsonOpt = False,
 ) -> None:
     """Probability of stability under joint parameter uncertainty (eq. 28), with a 95% interval.
@@ -198,6 +215,7 @@ def montecarlo_cmd(
     delta drawn from its distribution (relative to the nominal device), and
     decides stability of the fixed-gain CL loop from the eigenvalues of its
     linearisation. Each parameter has its own generator seeded from --seed.
+    With --confirm the samples are also simulated (nonlinear, from q_f = 1e-7 m).
 
     \b
     Distribution syntax (relative changes, -1 < delta):
@@ -211,30 +229,51 @@ def montecarlo_cmd(
     from microbeam.robustness import monte_carlo, parse_param_spec
 
     spec = parse_param_spec(param)
+    n_confirm = _confirm_count(confirm)
     n_plant = _plant_modes(config, modes)
-    model, gains, ctrl = _design(config, a, eps, omega, si)
+    model, gains, ctrl = _design(config, a, eps, omega, si, gains_file)
     res = monte_carlo(model, ctrl, spec, samples, seed, n_modes=n_plant, interval=interval,
-                      progress=not as_json)
+                      progress=not as_json, confirm=n_confirm, confirm_periods=confirm_periods,
+                      chunk=min(512, plants_per_batch(n_plant)))  # batches that fit in memory
     out = res.to_dict()
     out["gains"] = gains.to_dict()
     out["theory"] = model.theory
     if as_json:
         print_json(out)
         return
-    console.print(f"[bold]Monte Carlo[/bold]: CL controller ({gains}), plant with N = {n_plant} mode(s), "
-                  f"{res.n_samples} samples, seed {res.seed}")
-    t = Table(title="Relative changes (eq. 28: p = p0 (1 + delta))")
-    for col in ("parameter", "distribution", "sample min", "sample max"):
-        t.add_column(escape(col))
-    for j, (n, d) in enumerate(zip(res.names, res.distributions, strict=True)):
-        t.add_row(n, str(d), f"{res.samples[:, j].min():.4g}", f"{res.samples[:, j].max():.4g}")
-    console.print(t)
+    say(("Monte Carlo", "bold"), f": CL controller ({gains}), plant with N = {n_plant} mode(s), "
+        f"{res.n_samples} samples, seed {res.seed}")
+    console.print(table("Relative changes (eq. 28: p = p0 (1 + delta))",
+                        ("parameter", "distribution", "sample min", "sample max"),
+                        ((n, str(d), f"{res.samples[:, j].min():.4g}", f"{res.samples[:, j].max():.4g}")
+                         for j, (n, d) in enumerate(zip(res.names, res.distributions, strict=True))),
+                        justify="left"))
     lo, hi = res.ci
-    console.print(f"Stable samples: {res.n_stable} / {res.n_samples}; P(stable) = {res.probability:.4f}, "
-                  f"{100 * res.confidence:g}% {res.interval} interval [{lo:.4f}, {hi:.4f}]")
+    say(f"Stable samples: {res.n_stable} / {res.n_samples}; P(stable) = {res.probability:.4f}, "
+        f"{100 * res.confidence:g}% {res.interval} interval [{lo:.4f}, {hi:.4f}]")
     w = res.worst
-    console.print("Worst sample: " + ", ".join(f"{n} = {w[n]:+.4f}" for n in res.names)
-                  + f" -> max Re(lambda) = {w['max_real_rad_s']:.5g} 1/s")
+    say("Worst sample: " + ", ".join(f"{n} = {w[n]:+.4f}" for n in res.names)
+        + f" -> max Re(lambda) = {w['max_real_rad_s']:.5g} rad/s")
+    if res.nonlinear is not None:
+        nl = out["nonlinear"]
+        kind = ", stratified" if nl["stratified"] else ""
+        say(f"Nonlinear confirmation ({nl['n_simulated']} samples{kind}, {nl['periods']:g} periods from "
+            f"q_f = {nl['q_f0_m']:g} m): {nl['n_agree']} agree with the linear verdict, {nl['n_disagree']} "
+            f"disagree ({nl['n_disagree_decisive']} where the horizon is long enough to decide)")
+        for d in nl["disagreements"]:
+            say(f"  sample {d['sample']}: linear {'stable' if d['linear_stable'] else 'unstable'} "
+                f"(max Re(lambda) = {d['max_real_rad_s']:.4g} rad/s), nonlinear "
+                f"{'stable' if d['nonlinear_stable'] else 'unstable'} (status {d['status']}, envelope ratio "
+                f"{d['envelope_ratio']:.3g}){'' if d['decisive'] else ', undecided by the horizon'}")
+
+
+def _confirm_count(confirm: str | None) -> int | str | None:
+    if confirm is None or confirm == "all":
+        return confirm
+    if confirm.isdigit() and int(confirm) >= 1:
+        return int(confirm)
+    raise ParameterError(f"--confirm {confirm!r} must be 'all' or a positive number of samples, e.g. "
+                         f"--confirm 200.")
 
 
 def spillover_cmd(
@@ -243,7 +282,8 @@ def spillover_cmd(
     eps: EpsOpt = None,
     omega: OmegaOpt = None,
     si: SiOpt = False,
-    max_modes: Annotated[int, typer.Option("--max-modes", help="Largest plant mode count N.")] = 8,
+    gains_file: GainsFileOpt = None,
+    max_modes: Annotated[int, typer.Option("--max-modes", help="Largest plant mode count N (1 to 40).")] = 8,
     param: Annotated[str, typer.Option("--param", help="Parameter whose critical changes are computed "
                                        "for every N.")] = "length",
     delta_range: RangeOpt = None,
@@ -260,40 +300,40 @@ def spillover_cmd(
     changes of --param. The plant with the smallest margin is then simulated
     (nonlinear, dopri5) from the paper's initial condition q_f = 1e-7 m.
     """
+    from microbeam.modes import check_n_modes
     from microbeam.robustness import spillover
 
     lo, hi = _range(delta_range)
     if max_modes < 1:
         raise ParameterError(f"--max-modes {max_modes} must be >= 1.")
-    model, gains, ctrl = _design(config, a, eps, omega, si)
-    res = spillover(model, ctrl, max_modes=max_modes, name=param, delta_range=(lo, hi),
-                    simulate_worst=not no_simulate, t_end=t_end)
+    check_n_modes(max_modes)
+    check_batch_memory(max_modes, 101, "the 101 grid plants per mode count", "lower --max-modes")
+    model, gains, ctrl = _design(config, a, eps, omega, si, gains_file)
+    with working(not as_json, f"spillover over N = 1..{max_modes} modes"):
+        res = spillover(model, ctrl, max_modes=max_modes, name=param, delta_range=(lo, hi),
+                        simulate_worst=not no_simulate, t_end=t_end)
     out = res.to_dict()
     out["gains"] = gains.to_dict()
     if as_json:
         print_json(out)
         return
-    console.print(f"[bold]Spillover[/bold]: CL controller ({gains}) designed on the one-mode model, "
-                  f"plants with N = 1..{max_modes} modes; critical changes of {param} in [{lo:g}, {hi:g}]")
-    t = Table(title="Nominal closed loop and robustness per plant mode count")
-    for col in ("N", "stable", "max Re\n[1/s]", "margin\n[1/s]", "|Im|\n[rad/s]", "zeta\n[-]",
-                "critical\ndelta < 0", "critical\ndelta > 0"):
-        t.add_column(escape(col), justify="right")
-    for c in res.cases:
-        t.add_row(str(c.n_modes), "yes" if c.nominal_stable else "[red]NO[/red]", f"{c.max_real_rad_s:.4g}",
-                  f"{c.margin_rad_s:.4g}", f"{c.least_damped_frequency_rad_s:.3e}",
-                  f"{c.least_damped_ratio:.2g}", *("none" if x is None else f"{x.delta:.5f}"
-                                                   for x in (c.lower, c.upper)))
-    console.print(t)
-    console.print(f"|Im|, zeta: least-damped pole; critical delta: relative change of {param} where the "
-                  f"loop loses stability ('none': stable over the range).")
-    console.print(f"Worst case (smallest margin): N = {res.worst_n_modes}")
+    say(("Spillover", "bold"), f": CL controller ({gains}) designed on the one-mode model, plants with "
+        f"N = 1..{max_modes} modes; critical changes of {param} in [{lo:g}, {hi:g}]")
+    rows = [(str(c.n_modes), "yes" if c.nominal_stable else ("NO", "red"), f"{c.max_real_rad_s:.4g}",
+             f"{c.margin_rad_s:.4g}", f"{c.least_damped_frequency_rad_s:.3e}", f"{c.least_damped_ratio:.2g}",
+             *("none" if x is None else f"{x.delta:.5f}" for x in (c.lower, c.upper))) for c in res.cases]
+    console.print(table("Nominal closed loop and robustness per plant mode count",
+                        ("N", "stable", "max Re\n[rad/s]", "margin\n[rad/s]", "|Im|\n[rad/s]", "zeta\n[-]",
+                         "critical\ndelta < 0", "critical\ndelta > 0"), rows))
+    say(f"|Im|, zeta: least-damped pole; critical delta: relative change of {param} where the "
+        f"loop loses stability ('none': stable over the range).")
+    say(f"Worst case (smallest margin): N = {res.worst_n_modes}")
     if res.response is not None:
         r = res.response
-        console.print(f"Nonlinear response, N = {r.n_modes}, {r.t_end_s:g} s: status {r.status}; "
-                      f"tip envelope {r.tip_envelope_first_m:.3g} m (first tenth) -> "
-                      f"{r.tip_envelope_last_m:.3g} m (last tenth), ratio {r.decay_ratio:.3g}; "
-                      f"peak |tau| {r.peak_tau_N_m:.3g} N m; energy ratio {r.energy_ratio:.3g}")
+        say(f"Nonlinear response, N = {r.n_modes}, {r.t_end_s:g} s: status {r.status}; "
+            f"tip envelope {r.tip_envelope_first_m:.3g} m (first tenth) -> "
+            f"{r.tip_envelope_last_m:.3g} m (last tenth), ratio {r.decay_ratio:.3g}; "
+            f"peak |tau| {r.peak_tau_N_m:.3g} N m; energy ratio {r.energy_ratio:.3g}", soft_wrap=True)
 
 
 def map_cmd(
@@ -310,38 +350,33 @@ def map_cmd(
     eps: EpsOpt = None,
     omega: OmegaOpt = None,
     si: SiOpt = False,
+    gains_file: GainsFileOpt = None,
     delta_range: RangeOpt = None,
     grid: GridOpt = 101,
     modes: PlantModesOpt = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Write the map dataset (NetCDF).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Write the map dataset (NetCDF, .nc).")] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="Write the figure (.png/.pdf/.svg).")] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Stability map: critical change of --param over a grid of two gains (the others fixed)."""
     import numpy as np
 
+    from microbeam import robustness  # looked up at call time (tests replace its functions)
     from microbeam.figures import plot_stability_map
-    from microbeam.io import atomic_path, write_netcdf_atomic
-    from microbeam.robustness import stability_map
 
-    if plot is not None and plot.suffix.lower() not in _PLOT_SUFFIXES:
-        raise CliExitError(2, f"error: --plot {str(plot)!r} has suffix {plot.suffix!r}; use one of "
-                              f"{', '.join(_PLOT_SUFFIXES)}.")
+    output_file(out, "--out", NETCDF_SUFFIXES)
+    output_figure(plot)
     for flag, (lo, hi, n) in (("--x", x), ("--y", y)):
         if n < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
             raise ParameterError(f"{flag} {lo:g} {hi:g} {n} needs finite LO, HI and N >= 1 values.")
     lo, hi = _range(delta_range)
-    model, gains, _ = _design(config, a, eps, omega, si)
-    ds = stability_map(model, gains, param, tuple(axes),
-                       (np.linspace(x[0], x[1], x[2]), np.linspace(y[0], y[1], y[2])),
-                       delta_range=(lo, hi), n_grid=grid, n_modes=_plant_modes(config, modes),
-                       progress=not as_json)
-    if out is not None:
-        write_netcdf_atomic(ds, out)
-    if plot is not None:
-        ax = plot_stability_map(ds)
-        with atomic_path(plot) as tmp:
-            ax.figure.savefig(tmp, format=plot.suffix.lstrip(".").lower(), dpi=150)
+    n_plant = _plant_modes(config, modes)
+    check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
+    model, gains, _ = _design(config, a, eps, omega, si, gains_file)
+    ds = robustness.stability_map(model, gains, param, tuple(axes),
+                                  (np.linspace(x[0], x[1], x[2]), np.linspace(y[0], y[1], y[2])),
+                                  delta_range=(lo, hi), n_grid=grid, n_modes=n_plant, progress=not as_json)
+    written = write_outputs(ds, out, plot_stability_map(ds).figure if plot is not None else None, plot)
     ax0, ax1 = ds.critical_lower.dims
     summary = {
         "param": param,
@@ -350,17 +385,16 @@ def map_cmd(
         "critical_lower": ds.critical_lower.values,
         "critical_upper": ds.critical_upper.values,
         "valid_gains": ds.valid_gains.values,
-        "out": str(out) if out else None,
-        "plot": str(plot) if plot else None,
+        "gains": gains.to_dict(),
+        **written,
     }
     if as_json:
         print_json(summary)
         return
-    t = Table(title=f"Critical lower change of {param} (rows {ax0}, columns {ax1}; '-' none or invalid)")
-    t.add_column(f"{ax0} \\ {ax1}")
-    for v in ds[ax1].values:
-        t.add_column(f"{v:.4g}", justify="right")
-    for i, v in enumerate(ds[ax0].values):
-        row = ds.critical_lower.values[i]
-        t.add_row(f"{v:.4g}", *("-" if not np.isfinite(c) else f"{c:.4f}" for c in row))
-    console.print(t)
+    rows = [(f"{v:.4g}", *("-" if not np.isfinite(c) else f"{c:.4f}" for c in ds.critical_lower.values[i]))
+            for i, v in enumerate(ds[ax0].values)]
+    console.print(table(f"Critical lower change of {param} (rows {ax0}, columns {ax1}; '-' none or invalid)",
+                        (f"{ax0} \\ {ax1}", *(f"{v:.4g}" for v in ds[ax1].values)), rows))
+    for path in (out, plot):
+        if path is not None:
+            say(f"wrote {path}")

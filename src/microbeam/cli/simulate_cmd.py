@@ -1,29 +1,62 @@
-"""Simulation commands of the ``microbeam`` CLI: ``simulate`` and ``reproduce`` (section 5)."""
+"""Simulation commands of the ``microbeam`` CLI: ``simulate`` and ``reproduce`` (section 5).
+
+Everything ``simulate`` can refuse is refused before the run (exit status 2): output paths
+(:mod:`microbeam.io`), the solver options (:class:`~microbeam.integrate.SolverOptions`), the mode
+count (:data:`~microbeam.modes.MAX_MODES`), an initial state outside the divergence bound, and a
+horizon the step budget cannot cover (:func:`step_estimate`, docs/cli.md).
+"""
 
 from __future__ import annotations
 
 import enum
+import math
+import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from microbeam.cli.common import (
+    NETCDF_SUFFIXES,
     AOpt,
+    AtolOpt,
     CliExitError,
     ConfigOpt,
+    DatasetOutOpt,
+    DesignNonlinearityOpt,
     EpsOpt,
+    GainsFileOpt,
     JsonOpt,
+    KineticsOpt,
+    LengthScaleOpt,
+    MethodOpt,
     ModesOpt,
+    NonlinearityOpt,
     OmegaOpt,
+    RtolOpt,
     SiOpt,
-    console,
     gains_from_cli,
+    output_dir,
+    output_figure,
+    output_file,
     print_json,
+    print_summary,
+    say,
     scenario_model,
+    write_outputs,
+    wrote,
 )
 
-__all__ = ["ControllerKind", "reproduce_cmd", "simulate_cmd"]
+__all__ = ["ControllerKind", "reproduce_cmd", "simulate_cmd", "step_estimate"]
+
+#: Steps per unit of nondimensional time (1/omega_1) at rtol = 1e-8: ``(accuracy, stiffness)``
+#: coefficients of :func:`step_estimate`, measured on the Table-1 loop with N = 1, 4, 8 modes.
+_STEP_RATES = {"dopri5": (14.0, 1.6), "scipy-RK45": (14.0, 1.6), "dop853": (2.3, 0.5),
+               "scipy-DOP853": (2.3, 0.5), "scipy-Radau": (38.0, 2.9)}
+_ORDER = {"dopri5": 5, "scipy-RK45": 5, "dop853": 8, "scipy-DOP853": 8, "scipy-Radau": 5}
+#: Runs estimated above this many steps get a notice on stderr (they take minutes).
+_LONG_RUN_STEPS = 200_000
+
 
 class ControllerKind(enum.StrEnum):
     """Controllers selectable on the command line."""
@@ -31,6 +64,95 @@ class ControllerKind(enum.StrEnum):
     cl = "cl"
     pd = "pd"
     lqr = "lqr"
+
+
+def step_estimate(method: str, n_modes: int, s_end: float, rtol: float) -> float | None:
+    """About how many steps ``method`` takes for a horizon ``s_end`` (units 1/omega_1).
+
+    Per unit of time: the larger of an accuracy rate (the first mode; scaled by
+    ``(1e-8 / rtol)^(1/order)``) and a stiffness rate proportional to ``(beta_N / beta_1)^2``, the
+    frequency of the highest plant mode relative to the first, which limits the step of an
+    explicit method (and the accuracy of an implicit one, every mode being excited). Measured on
+    the Table-1 loop within about 10 % for N = 1, 4, 8; ``None`` for LSODA (no estimate).
+
+    Parameters
+    ----------
+    method : str
+        Integration method.
+    n_modes : int
+        Plant modes N.
+    s_end : float
+        Horizon (nondimensional).
+    rtol : float
+        Relative tolerance.
+
+    Returns
+    -------
+    float or None
+        Estimated number of accepted steps.
+    """
+    from microbeam.modes import clamped_free_betas
+
+    if method not in _STEP_RATES:
+        return None
+    acc, stiff = _STEP_RATES[method]
+    b = clamped_free_betas(n_modes)
+    rate = max(acc * (1e-8 / rtol) ** (1.0 / _ORDER[method]), stiff * (b[-1] / b[0]) ** 2)
+    return rate * s_end
+
+
+def _check_budget(opts, n_modes: int, t_end: float, time_unit: float) -> None:
+    """Refuse a run whose step estimate exceeds ``max_steps`` (a notice for long ones)."""
+    est = step_estimate(opts.method, n_modes, t_end / time_unit, opts.rtol)
+    if est is None:
+        return
+    if 0.8 * est > opts.max_steps:  # 0.8: refuse only what clearly cannot finish
+        t_max = opts.max_steps / est * t_end
+        raise CliExitError(
+            2, f"error: --t-end {t_end:g} s with N = {n_modes} plant mode(s) needs about {est:.2g} steps of "
+               f"{opts.method} (the stiffest mode limits the step), more than --max-steps {opts.max_steps}; "
+               f"shorten --t-end to about {t_max:.2g} s, use fewer --modes, or raise --max-steps."
+        )
+    if est > _LONG_RUN_STEPS:
+        sys.stderr.write(f"microbeam: simulating about {est:.2g} steps (N = {n_modes} mode(s)); this "
+                         f"takes a while and the compiled run cannot be interrupted between steps.\n")
+
+
+def _check_initial_state(q_f0: float, thickness: float, bound: float) -> None:
+    """Refuse an initial state outside the divergence bound (deflections are in units of h)."""
+    y = abs(q_f0) / thickness
+    if not math.isfinite(q_f0) or y > bound:
+        raise CliExitError(
+            2, f"error: --q-f0 {q_f0:g} m: the initial state is outside the divergence bound: max |y_i| = "
+               f"|q_f0| / h = {y:.4g} > --bound {bound:g} (the state is nondimensional, deflections in "
+               f"thicknesses h = {thickness:g} m); start from a smaller --q-f0 (at most "
+               f"{bound * thickness:.3g} m) or raise --bound."
+        )
+
+
+def _diverged_message(ds, plant, ctrl, q_f0: float) -> str | None:
+    """The diagnosis of a run that left the bound within its first period, or ``None``.
+
+    The bound is on the nondimensional state; a large initial deflection of the hardening beam
+    drives the velocities past it at once. That is not evidence of an unstable loop when the
+    linearised loop is stable: then the initial state is too large for the bound.
+    """
+    from microbeam.closed_loop import linearize
+
+    scale = ds.attrs["time_scale_s"]
+    s_stop = ds.attrs["t_stop_s"] / scale
+    if ds.attrs["status"] != "diverged" or s_stop >= 2 * math.pi:
+        return None
+    max_real = float(linearize(plant, ctrl).max_real)
+    if max_real >= 0:
+        return None
+    h = plant.model.device.thickness
+    return (f"The state left the divergence bound {ds.attrs['bound']:g} at t = {ds.attrs['t_stop_s']:.3g} s, "
+            f"within the first period of the loop, from q_f0 = {q_f0:g} m "
+            f"({abs(q_f0) / h:.3g} thicknesses h): "
+            f"the initial state is too large for the bound (the hardening beam's velocities exceed it at "
+            f"once; the linearised loop is stable, max Re(lambda) = {max_real:.4g} 1/s); raise --bound "
+            f"(e.g. --bound {10 * ds.attrs['bound']:g}) or start from a smaller --q-f0.")
 
 
 def simulate_cmd(
@@ -42,15 +164,28 @@ def simulate_cmd(
     eps: EpsOpt = None,
     omega: OmegaOpt = None,
     si: SiOpt = False,
+    gains_file: GainsFileOpt = None,
     t_end: Annotated[float, typer.Option("--t-end", help="Horizon [s].")] = 3e-3,
     modes: ModesOpt = None,
+    theory: Annotated[str | None, typer.Option("--theory", help="paper, classical, couple-stress, "
+                                               "strain-gradient (plant and design model).")] = None,
+    length_scale: LengthScaleOpt = None,
+    kinetics: KineticsOpt = None,
+    nonlinearity: NonlinearityOpt = None,
+    design_nonlinearity: DesignNonlinearityOpt = None,
     q_f0: Annotated[float, typer.Option("--q-f0", help="Initial first-mode deflection [m] "
-                                        "(the paper's '1e-7 um' read as 1e-7 m).")] = 1e-7,
-    method: Annotated[str, typer.Option("--method", help="dopri5 (compiled), scipy-DOP853, ...")] = "dopri5",
-    rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance (nondimensional).")] = 1e-8,
-    atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance (nondimensional).")] = 1e-10,
-    out: Annotated[Path | None, typer.Option("--out", help="Write the dataset to NetCDF.")] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help="Write the 4-panel figure (PNG/PDF).")] = None,
+                                        "(the paper's '1e-7 um' read as 1e-7 m, docs/model.md).")] = 1e-7,
+    method: MethodOpt = "dopri5",
+    rtol: RtolOpt = 1e-8,
+    atol: AtolOpt = 1e-10,
+    max_steps: Annotated[int, typer.Option("--max-steps", help="Step budget (accepted plus rejected) "
+                                           "of the run.")] = 1_000_000,
+    bound: Annotated[float, typer.Option("--bound", help="Divergence bound on max |y_i| of the "
+                                         "nondimensional state (deflection in thicknesses h, angle in h/L, "
+                                         "velocities per 1/omega_1).")] = 1e3,
+    out: DatasetOutOpt = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the 4-panel figure (.png, .pdf, .svg).")]
+    = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Simulate one nonlinear closed-loop run (plant with --modes modes, controller on 1 mode).
@@ -58,78 +193,106 @@ def simulate_cmd(
     With --controller pd, --eps and --omega are the PD gains kpbar = kp/(m22 omega_1^2) and
     kdbar = kd/(m22 omega_1) (the CL law with abar = (1, 1, 1) is this PD).
     """
+    from microbeam.config import load_config
     from microbeam.control import design_controlled_lagrangian, design_lqr, design_pd
-    from microbeam.io import write_netcdf_atomic
+    from microbeam.integrate import SolverOptions
+    from microbeam.modes import check_n_modes
     from microbeam.plant import Plant
-    from microbeam.simulate import initial_state, simulate
+    from microbeam.simulate import initial_state
 
-    design = scenario_model(config, 1, None, None)
-    plant_model = scenario_model(config, modes, None, None)
-    plant = Plant.from_model(plant_model)
+    output_file(out, "--out", NETCDF_SUFFIXES)
+    output_figure(plot)
+    opts = SolverOptions(method=method, rtol=rtol, atol=atol, max_steps=max_steps, bound=bound)
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise CliExitError(2, f"error: --t-end {t_end!r} must be a finite horizon > 0 [s], e.g. "
+                              f"--t-end 3e-3.")
+    n_plant = check_n_modes(modes if modes is not None else (load_config(config).modes or 1))
+    design = scenario_model(config, 1, theory, length_scale, nonlinearity=design_nonlinearity, design=True)
+    _check_initial_state(q_f0, design.device.thickness, opts.bound)
+    _check_budget(opts, n_plant, t_end, 1.0 / design.omega1)
     if controller is ControllerKind.cl:
-        ctrl = design_controlled_lagrangian(design, gains_from_cli(design, a, eps, omega, si))
+        ctrl = design_controlled_lagrangian(design, gains_from_cli(design, a, eps, omega, si, gains_file))
     elif controller is ControllerKind.pd:
-        if a is not None or si:
-            raise CliExitError(2, "--controller pd takes only --eps (kpbar) and --omega (kdbar); "
-                                  "drop --a/--si.")
+        if a is not None or si or gains_file is not None:
+            raise CliExitError(2, "error: --controller pd takes only --eps (kpbar) and --omega (kdbar); "
+                                  "drop --a/--si/--gains-file.")
         g = gains_from_cli(design, None, eps, omega, False)
         ctrl = design_pd(design, g.epsbar, g.omegabar)
     else:
-        if a is not None or eps is not None or omega is not None or si:
-            raise CliExitError(2, "--controller lqr has its own weights (unit Q, r = 1 on the "
-                                  "nondimensional state); drop --a/--eps/--omega/--si.")
+        if a is not None or eps is not None or omega is not None or si or gains_file is not None:
+            raise CliExitError(2, "error: --controller lqr has its own weights (unit Q, r = 1 on the "
+                                  "nondimensional state); drop --a/--eps/--omega/--si/--gains-file.")
         ctrl = design_lqr(design)
-    ds = simulate(plant, ctrl, initial_state(plant, q_f=q_f0), t_end, method=method, rtol=rtol, atol=atol)
-    if out is not None:
-        write_netcdf_atomic(ds, out)
+    plant = Plant.from_model(scenario_model(config, n_plant, theory, length_scale, kinetics=kinetics,
+                                            nonlinearity=nonlinearity))
+    from microbeam import simulate as simulation  # looked up at call time (tests interrupt it)
+
+    ds = simulation.simulate(plant, ctrl, initial_state(plant, q_f=q_f0), t_end, options=opts)
+    diagnosis = _diverged_message(ds, plant, ctrl, q_f0)
+    if diagnosis is not None:
+        ds = ds.assign_attrs(message=diagnosis)
+    fig = None
     if plot is not None:
         from microbeam.figures import plot_response
-        from microbeam.io import atomic_path
 
         fig = plot_response(ds, title=f"{ctrl.name} controller, N = {plant.n_modes}")
-        with atomic_path(plot) as tmp:
-            fig.savefig(tmp, format=plot.suffix.lstrip(".") or "png", dpi=150)
+    written = write_outputs(ds, out, fig, plot)
     e = ds.energy.values
     summary = {
         "status": ds.attrs["status"],
         "message": ds.attrs["message"],
         "controller": ds.attrs["controller"],
         "n_modes": plant.n_modes,
+        "theory": plant.model.theory,
+        "kinetics": plant.model.kinetics,
+        "nonlinearity": plant.model.nonlinearity,
+        "design_nonlinearity": design.nonlinearity,
         "t_final_s": ds.attrs["t_final_s"],
+        "t_stop_s": ds.attrs["t_stop_s"],
         "q_f_final_m": float(ds.q_f.isel(time=-1, mode=0)),
         "q_f_peak_m": float(abs(ds.q_f.isel(mode=0)).max()),
         "q_theta_final_rad": float(ds.q_theta.isel(time=-1)),
         "tau_peak_N_m": float(abs(ds.tau).max()),
         "energy_ratio": float(e[-1] / e[0]) if e[0] != 0 else None,
         "n_accepted": ds.attrs["n_accepted"],
-        "out": str(out) if out else None,
-        "plot": str(plot) if plot else None,
+        **written,
     }
-    if as_json:
-        print_json(summary)
-    else:
-        for k, v in summary.items():
-            console.print(f"{k:>18}: {v}")
+    print_summary(summary, as_json)
     if ds.attrs["status"] != "success":
-        raise CliExitError(4, f"simulation ended with status {ds.attrs['status']}: {ds.attrs['message']}")
+        raise CliExitError(4, f"simulation ended with status {ds.attrs['status']}: {ds.attrs['message']} "
+                              f"(flags: --t-end, --max-steps, --rtol, --bound)")
 
 
 def reproduce_cmd(
-    out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path("out"),
+    out: Annotated[Path, typer.Option("--out", help="Output directory (created if missing).")] = Path("out"),
+    kinetics: Annotated[str, typer.Option("--kinetics", help="Kinetic energy of the plant the claims are "
+                                          "judged on: paper (eq. 2), conventional, full.")] = "paper",
+    nonlinearity: Annotated[str, typer.Option("--nonlinearity", help="Cubic of that plant: stretching "
+                                              "(eq. 1), inextensible, linear.")] = "stretching",
     as_json: JsonOpt = False,
 ) -> None:
-    """Reproduce Figures 2-4 of the paper with summary.json listing every claim of section 5."""
-    from microbeam.reproduce import main_summary_lines, reproduce
+    """Reproduce Figures 2-4 of the paper with summary.json listing every claim of section 5.
 
-    summary = reproduce(out, progress=not as_json)
+    The controller is designed on the paper's model; --kinetics/--nonlinearity judge the same
+    claims on another plant (docs/high_fidelity.md).
+    """
+    from microbeam import reproduce as rp  # looked up at call time (tests replace its functions)
+    from microbeam.kinetics import check_kinetics
+    from microbeam.theories import check_nonlinearity
+
+    output_dir(out, "--out", "a directory of figures and datasets")
+    check_kinetics(kinetics)
+    check_nonlinearity(nonlinearity)
+    summary = rp.reproduce(out, progress=not as_json, on_write=wrote, kinetics=kinetics,
+                           nonlinearity=nonlinearity)
     if as_json:
         print_json(summary)
         return
-    for line in main_summary_lines(summary):
-        console.print(line, highlight=False, markup=False, soft_wrap=True)
+    for line in rp.main_summary_lines(summary):
+        say(line, soft_wrap=True)
     n_hold = sum(c["holds"] for c in summary["claims"])
     indep = [c for c in summary["claims"] if c["basis"] == "independent"]
-    console.print(f"{n_hold}/{len(summary['claims'])} claims hold "
-                  f"({sum(c['holds'] for c in indep)}/{len(indep)} of the independent ones; the others "
-                  f"are [calibrated] or [by-construction], see summary.json 'bases'); files in {out}/ "
-                  f"({summary['elapsed_s']:.1f} s)", markup=False, highlight=False)
+    say(f"{n_hold}/{len(summary['claims'])} claims hold "
+        f"({sum(c['holds'] for c in indep)}/{len(indep)} of the independent ones; the others "
+        f"are [calibrated] or [by-construction], see summary.json 'bases'); files in {out}/ "
+        f"({summary['elapsed_s']:.1f} s)", soft_wrap=True)

@@ -7,16 +7,18 @@ from typing import Annotated
 
 import typer
 
-from microbeam.cli.common import JsonOpt, console, print_json
+from microbeam.cli.common import JsonOpt, output_dir, print_json, say
+from microbeam.errors import Interrupted
 
 __all__ = ["sweep_cmd"]
 
 
 def sweep_cmd(
-    spec: Annotated[Path, typer.Argument(help="Sweep spec (TOML, see docs/sweeps.md).")],
+    spec: Annotated[Path, typer.Argument(help="Sweep spec (TOML, see docs/sweeps.md).", metavar="SPEC")],
     store: Annotated[Path, typer.Option("--store", help="Zarr store to write (e.g. results.zarr).")],
     resume: Annotated[
-        bool, typer.Option("--resume", help="Continue an existing store: compute only its pending chunks.")
+        bool, typer.Option("--resume", help="Continue an existing store: check it (damaged chunks are "
+                                            "recomputed), then compute only its pending chunks.")
     ] = False,
     workers: Annotated[
         int | None, typer.Option("--workers", help="Numba threads of the in-process runner.")
@@ -31,22 +33,39 @@ def sweep_cmd(
     progress: Annotated[
         bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr (terminals only).")
     ] = True,
+    device: Annotated[
+        str | None, typer.Option("--device", help="cpu or gpu: where to integrate (default: the spec's).")
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Integrate a grid or random sweep of closed loops into a resumable Zarr store."""
-    from microbeam.sweep.runner import run_sweep
+    """Integrate a grid or random sweep of closed loops into a resumable Zarr store.
+
+    Ctrl-C keeps every committed chunk and exits with status 130; rerun with --resume to go on.
+    """
+    from microbeam.sweep.runner import SweepInterrupted, run_sweep
     from microbeam.sweep.spec import load_spec
 
+    output_dir(store, "--store", "a Zarr store (a directory)")
     sp = load_spec(spec)
-    report = run_sweep(
-        sp, store, resume=resume, workers=workers, cluster=cluster, scheduler=scheduler, progress=progress
-    )
+    if device is not None:
+        sp = sp.with_device(device)
+    try:
+        report = run_sweep(
+            sp, store, resume=resume, workers=workers, cluster=cluster, scheduler=scheduler, progress=progress
+        )
+    except SweepInterrupted as exc:
+        raise Interrupted(f"{exc.committed} of {exc.n_chunks} chunks ({exc.samples_committed} of "
+                          f"{exc.n_samples} samples) are committed in {str(store)!r}; resume with: "
+                          f"microbeam sweep {spec} --store {store} --resume") from None
     if as_json:
         print_json(report.to_dict())
         return
+    for r in report.repairs:
+        say(f"repaired: {r.line()}.", soft_wrap=True)
     rate = report.samples_per_second
-    console.print(
-        f"[bold]sweep[/bold] {report.store}: {report.n_samples} samples in {report.n_chunks} chunks "
+    say(
+        ("sweep", "bold"),
+        f" {report.store}: {report.n_samples} samples in {report.n_chunks} chunks "
         f"(spec {report.spec_hash[:12]}, {report.runner}); computed {report.chunks_computed} chunk(s) "
         f"= {report.samples_computed} samples in {report.seconds:.2f} s"
         + (f" ({rate:,.0f} samples/s)" if report.samples_computed else "")
@@ -55,4 +74,4 @@ def sweep_cmd(
         soft_wrap=True,
     )
     if report.status_counts:
-        console.print("status: " + ", ".join(f"{k} {v}" for k, v in sorted(report.status_counts.items())))
+        say("status: " + ", ".join(f"{k} {v}" for k, v in sorted(report.status_counts.items())))

@@ -1,23 +1,68 @@
-"""Controllers: controlled Lagrangian (eqs. 5-20), its stability certificate (eqs. 16-26), baselines."""
+"""Controllers: controlled Lagrangian (eqs. 5-20), its stability certificate (eqs. 16-26), baselines.
+
+Also the N-mode controlled Lagrangian (:mod:`~microbeam.control.nmode`, docs/nmode.md) and the
+gain synthesis with a robustness certificate (:func:`tune`, docs/tuning.md).
+"""
 
 from microbeam.control.baselines import LQR, PD, design_lqr, design_pd
 from microbeam.control.certificate import Condition, GainCheck, check_gains, shaped_hessian
 from microbeam.control.gains import DEFAULT_GAINS, GAIN_NAMES, Gains, GainsSI
 from microbeam.control.lagrangian import ControlledLagrangian, design_controlled_lagrangian
+from microbeam.control.nmode import NModeControlledLagrangian, design_nmode_controlled_lagrangian
+from microbeam.control.nmode_certificate import check_nmode_gains
+from microbeam.control.nmode_gains import NModeGains
+from microbeam.control.tune_set import UncertaintySet, parse_uncertainty
+from microbeam.control.tune_space import GainSpace, default_space
+
+#: Names served on first use (:func:`__getattr__`): they need the simulation stack (xarray), which
+#: ``import microbeam.control`` alone should not pay for.
+_LAZY = {
+    "Certificate": "tune_certificate", "certify": "tune_certificate", "TuneObjective": "tune_objective",
+    "ParetoFront": "tune_pareto", "pareto_front": "tune_pareto", "TuneResult": "tune_result",
+    "tune": "tune_search", "DesignComparison": "nmode_compare", "compare_designs": "nmode_compare",
+}
+
+
+def __getattr__(name: str):
+    """Import the tuning and comparison names on first use (PEP 562)."""
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f"microbeam.control.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'microbeam.control' has no attribute {name!r}")
 
 __all__ = [
     "DEFAULT_GAINS",
     "GAIN_NAMES",
     "LQR",
     "PD",
+    "Certificate",
     "Condition",
     "ControlledLagrangian",
+    "DesignComparison",
     "GainCheck",
+    "GainSpace",
     "Gains",
     "GainsSI",
+    "NModeControlledLagrangian",
+    "NModeGains",
+    "ParetoFront",
+    "TuneObjective",
+    "TuneResult",
+    "UncertaintySet",
+    "certify",
     "check_gains",
+    "check_nmode_gains",
+    "compare_designs",
+    "default_space",
     "design_controlled_lagrangian",
     "design_lqr",
+    "design_nmode_controlled_lagrangian",
     "design_pd",
+    "pareto_front",
+    "parse_uncertainty",
     "shaped_hessian",
+    "tune",
 ]

@@ -99,10 +99,7 @@ class PD(_LinearBaseline):
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Lyapunov function ``T + U + kp (q_theta - theta_d)^2 / 2`` [J] (eqs. 1-2).
 
-        Parameters
-        ----------
-        {q_model}
-        {qdot_model}
+        {section_state_model}
 
         Returns
         -------
@@ -117,15 +114,9 @@ class PD(_LinearBaseline):
     def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gradient of :meth:`energy`: ``(g(q) + kp e_theta, M qdot)``.
 
-        Parameters
-        ----------
-        {q_model}
-        {qdot_model}
+        {section_state_model}
 
-        Returns
-        -------
-        tuple of numpy.ndarray
-            ``(dV/dq, dV/dqdot)``.
+        {section_returns_gradient}
         """
         q = np.asarray(q, dtype=float)
         gq = self.model.elastic_force(q)
@@ -213,10 +204,7 @@ class LQR(_LinearBaseline):
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Cost-to-go ``x~^T P x~ E0`` [J] (a Lyapunov function of the linear closed loop).
 
-        Parameters
-        ----------
-        {q_model}
-        {qdot_model}
+        {section_state_model}
 
         Returns
         -------
@@ -230,15 +218,9 @@ class LQR(_LinearBaseline):
     def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gradient of :meth:`energy` with respect to ``(q, qdot)`` (SI).
 
-        Parameters
-        ----------
-        {q_model}
-        {qdot_model}
+        {section_state_model}
 
-        Returns
-        -------
-        tuple of numpy.ndarray
-            ``(dV/dq, dV/dqdot)``.
+        {section_returns_gradient}
         """
         sc, y = self._error_state(q, qdot)
         g = 2.0 * sc.energy * (y @ self.riccati) / sc.state

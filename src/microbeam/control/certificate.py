@@ -27,13 +27,15 @@ import numpy as np
 
 from microbeam.batch import scalar_or_array
 from microbeam.control.gains import Gains, GainsSI, require_one_mode
+from microbeam.display import HtmlRepr
 from microbeam.docstrings import filldoc
 from microbeam.errors import GainConditionError, ParameterError
 from microbeam.model import HubBeamModel
 from microbeam.scaling import Scales
 
-__all__ = ["CONDITIONS", "Condition", "GainCheck", "check_gains", "condition_values", "conditions_from_values",
-           "convex_interval", "degenerate_designs", "hessian_eigenvalues", "shaped_hessian"]
+__all__ = ["CONDITIONS", "Condition", "GainCheck", "check_gains", "condition_values",
+           "conditions_from_values", "convex_interval", "degenerate_designs", "hessian_eigenvalues",
+           "shaped_hessian"]
 
 #: The conditions of eqs. (22)-(26): name -> (equation, expression, unit, hint).
 CONDITIONS: dict[str, tuple[str, str, str, str]] = {
@@ -199,7 +201,7 @@ def convex_interval(model: HubBeamModel, gains: Gains) -> tuple[Any, Any]:
 
 
 @dataclass(frozen=True, eq=False)
-class GainCheck:
+class GainCheck(HtmlRepr):
     """Result of :func:`check_gains` (arrays over the batch for a batch of designs).
 
     Attributes

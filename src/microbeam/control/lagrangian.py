@@ -34,16 +34,104 @@ from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw, embed_coordinates
 from microbeam.model import HubBeamModel
 
-__all__ = ["ControlledLagrangian", "design_controlled_lagrangian"]
+__all__ = ["ControlledLagrangian", "ShapedEnergyLaw", "design_controlled_lagrangian"]
 
 
+class ShapedEnergyLaw:
+    """What a controlled-Lagrangian controller computes the same way for any mode count N.
+
+    With a constant ``M-hat`` (eq. 10), the shaped kinetic energy (eq. 18), the shaped energy
+    and its gradient (eq. 17), the energy-shaping control (eq. 13) and the energy rate along
+    the matched closed loop (eq. 16) follow from ``M-hat``, ``W-hat`` (eq. 12) and the shaped
+    potential alone. The controllers (:class:`ControlledLagrangian`,
+    :class:`~microbeam.control.nmode.NModeControlledLagrangian`) derive from it and provide
+    ``model``, ``gains_si`` (with ``omega``), ``m_hat``, ``minv_hat``, ``w_hat``,
+    ``shaped_potential``, ``potential_gradient`` and ``_coords`` (coordinates or velocities as
+    a float array, its last axis checked where the controller checks it).
+    """
+
+    @filldoc
+    def shaped_kinetic(self, qdot: np.ndarray) -> np.ndarray:
+        """Shaped kinetic energy ``T-hat = 1/2 qdot^T M-hat qdot`` [J] (eq. 18).
+
+        {section_qdot_model}
+
+        Returns
+        -------
+        numpy.ndarray
+            T-hat, shape ``(...)``.
+        """
+        qdot = self._coords(qdot)
+        return 0.5 * np.einsum("...i,...ij,...j->...", qdot, self.m_hat, qdot)
+
+    @filldoc
+    def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Shaped energy ``E-hat = T-hat + U-hat`` [J] (eq. 17): the Lyapunov function.
+
+        {section_state_model}
+
+        Returns
+        -------
+        numpy.ndarray
+            E-hat, shape ``(...)``.
+        """
+        return self.shaped_kinetic(qdot) + self.shaped_potential(q)
+
+    @filldoc
+    def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient of E-hat (eq. 17): ``(dE/dq, dE/dqdot) = (g-hat, M-hat qdot)``.
+
+        {section_state_model}
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(dE/dq, dE/dqdot)``, each ``(..., N+1)``.
+        """
+        qdot = self._coords(qdot)
+        return self.potential_gradient(q), np.einsum("...i,...ij->...j", qdot, self.m_hat)
+
+    @filldoc
+    def energy_rate(self, qdot: np.ndarray) -> np.ndarray:
+        """Predicted dE-hat/dt on the matched closed loop, ``-omega (W-hat^T qdot)^2`` (eq. 16) [W].
+
+        {section_qdot_model}
+
+        Returns
+        -------
+        numpy.ndarray
+            The rate, shape ``(...)``.
+        """
+        return -self.gains_si.omega * np.sum(self._coords(qdot) * self.w_hat, axis=-1) ** 2
+
+    @filldoc
+    def u_es(self, q: np.ndarray) -> np.ndarray:
+        """Energy-shaping control vector ``g - M M-hat^-1 g-hat`` of eq. (13), shape ``(..., N+1)``.
+
+        Its first N entries are the matching residual of eq. (9) (zero to round-off); the
+        last is the energy-shaping torque.
+
+        {section_q_model}
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(..., N+1)`` [N, N m].
+        """
+        g = self.model.elastic_force(self._coords(q))
+        mm = self.model.mass_matrix @ self.minv_hat
+        return g - np.einsum("...ij,...j->...i", mm, self.potential_gradient(q))
+
+
+@filldoc
 @dataclass(frozen=True)
-class ControlledLagrangian(Batched):
+class ControlledLagrangian(ShapedEnergyLaw, Batched):
     """A controlled-Lagrangian controller designed on a one-mode model (eqs. 5–20).
 
     Build it with :func:`design_controlled_lagrangian`. Coordinates are the
-    design model's ``q = (q_f, q_theta)`` [m, rad]; every method accepts
-    arrays with a trailing axis of length 2 (broadcast with the controller's batch).
+    design model's ``q = (q_f, q_theta)`` [m, rad] (N = 1 in the shapes of the methods of
+    :class:`ShapedEnergyLaw`); every method accepts arrays with a trailing axis of length 2
+    (broadcast with the controller's batch).
 
     Attributes
     ----------
@@ -93,8 +181,11 @@ class ControlledLagrangian(Batched):
         minv_w = np.linalg.solve(self.model.mass_matrix, np.array([0.0, 1.0]))
         return np.einsum("...ij,...j->...i", self.m_hat, minv_w)
 
+    def _coords(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(x, dtype=float)
+
     def _err(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        q = np.asarray(q, dtype=float)
+        q = self._coords(q)
         if q.shape[-1] != 2:
             raise ParameterError(
                 f"q has {q.shape[-1]} entries in its last axis; the controller works on the "
@@ -109,9 +200,7 @@ class ControlledLagrangian(Batched):
     def shaped_potential(self, q: np.ndarray) -> np.ndarray:
         """Shaped potential U-hat of eq. (19) [J] (error coordinates of eq. 5).
 
-        Parameters
-        ----------
-        {q_design}
+        {section_q_design}
 
         Returns
         -------
@@ -123,44 +212,10 @@ class ControlledLagrangian(Batched):
         return (0.5 * k1 * qf**2 - 0.25 * k2 * qf**4) / self.D + 0.5 * self.gains_si.eps * s**2
 
     @filldoc
-    def shaped_kinetic(self, qdot: np.ndarray) -> np.ndarray:
-        """Shaped kinetic energy T-hat of eq. (18), ``1/2 qdot^T M-hat qdot`` [J].
-
-        Parameters
-        ----------
-        {qdot_design}
-
-        Returns
-        -------
-        numpy.ndarray
-            T-hat, shape ``(...)``.
-        """
-        qdot = np.asarray(qdot, dtype=float)
-        return 0.5 * np.einsum("...i,...ij,...j->...", qdot, self.m_hat, qdot)
-
-    @filldoc
-    def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Shaped energy E-hat = T-hat + U-hat of eq. (17) [J]: the Lyapunov function.
-
-        Parameters
-        ----------
-        {q_design}
-        {qdot_design}
-
-        Returns
-        -------
-        numpy.ndarray
-            E-hat, shape ``(...)``.
-        """
-        return self.shaped_kinetic(qdot) + self.shaped_potential(q)
-
-    @filldoc
     def potential_gradient(self, q: np.ndarray) -> np.ndarray:
         """g-hat = dU-hat/dq of eq. (19) [N, N m], shape ``(..., 2)``.
 
-        Parameters
-        ----------
-        {q_design}
+        {section_q_design}
 
         Returns
         -------
@@ -171,38 +226,6 @@ class ControlledLagrangian(Batched):
         k1, k2, eps = self.model.K1, self.model.K2, self.gains_si.eps
         df = (k1 * qf - k2 * qf**3) / self.D - eps * self.c * s
         return np.stack(np.broadcast_arrays(df, eps * s), axis=-1)
-
-    @filldoc
-    def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient of E-hat (eq. 17): ``(dE/dq, dE/dqdot) = (g-hat, M-hat qdot)``.
-
-        Parameters
-        ----------
-        {q_design}
-        {qdot_design}
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-            ``(dE/dq, dE/dqdot)``, each ``(..., 2)``.
-        """
-        return self.potential_gradient(q), np.einsum("...i,...ij->...j", np.asarray(qdot, dtype=float),
-                                                     self.m_hat)
-
-    @filldoc
-    def energy_rate(self, qdot: np.ndarray) -> np.ndarray:
-        """Predicted dE-hat/dt on the matched closed loop, ``-omega (W-hat^T qdot)^2`` (eq. 16) [W].
-
-        Parameters
-        ----------
-        {qdot_design}
-
-        Returns
-        -------
-        numpy.ndarray
-            The rate, shape ``(...)``.
-        """
-        return -self.gains_si.omega * np.sum(np.asarray(qdot, dtype=float) * self.w_hat, axis=-1) ** 2
 
     def describe(self) -> dict:
         """JSON-friendly description (normalised and SI gains, set point)."""
@@ -215,32 +238,10 @@ class ControlledLagrangian(Batched):
 
     # Control law (eqs. 13-15) --------------------------------------------------------------
     @filldoc
-    def u_es(self, q: np.ndarray) -> np.ndarray:
-        """Energy-shaping control vector ``g - M M-hat^-1 g-hat`` of eq. (13), shape ``(..., 2)``.
-
-        Its first entry is the matching residual of eq. (9) (zero to round-off);
-        the second is the energy-shaping torque.
-
-        Parameters
-        ----------
-        {q_design}
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(..., 2)`` [N, N m].
-        """
-        g = self.model.elastic_force(np.asarray(q, dtype=float))
-        mm = self.model.mass_matrix @ self.minv_hat
-        return g - np.einsum("...ij,...j->...i", mm, self.potential_gradient(q))
-
-    @filldoc
     def matching_residual(self, q: np.ndarray) -> np.ndarray:
         """``W-perp [g - M M-hat^-1 g-hat]`` of eqs. (7)/(9) [N]: vanishes by construction.
 
-        Parameters
-        ----------
-        {q_design}
+        {section_q_design}
 
         Returns
         -------

@@ -10,16 +10,34 @@ import matplotlib
 
 matplotlib.use("Agg", force=False)
 
-from microbeam.figures.response import plot_figure4, plot_response
+from microbeam.figures.implement import (
+    plot_hybrid,
+    plot_min_rate,
+    plot_noise_budget,
+    plot_rate_map,
+    plot_sampled_robustness,
+    plot_saturation_region,
+)
+from microbeam.figures.pareto import plot_certificate, plot_pareto
+from microbeam.figures.response import plot_figure4, plot_response, response_units
 from microbeam.figures.robustness import plot_robustness, plot_stability_map
 from microbeam.figures.save import FIGURE_SUFFIXES, save_figure, save_figure_as
 
 __all__ = [
     "FIGURE_SUFFIXES",
+    "plot_certificate",
     "plot_figure4",
+    "plot_hybrid",
+    "plot_min_rate",
+    "plot_noise_budget",
+    "plot_pareto",
+    "plot_rate_map",
     "plot_response",
     "plot_robustness",
+    "plot_sampled_robustness",
+    "plot_saturation_region",
     "plot_stability_map",
+    "response_units",
     "save_figure",
     "save_figure_as",
 ]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.robustness.critical import RobustnessResult
 
@@ -34,6 +35,7 @@ def _edges(v: np.ndarray) -> np.ndarray:
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
+@filldoc
 def plot_stability_map(ds: xr.Dataset, ax=None, which: str = "critical_lower"):
     """Draw a map from :func:`stability_map` as a colour plot with a labelled colour bar.
 
@@ -44,15 +46,13 @@ def plot_stability_map(ds: xr.Dataset, ax=None, which: str = "critical_lower"):
     ----------
     ds : xarray.Dataset
         Result of :func:`stability_map`.
-    ax : matplotlib.axes.Axes, optional
-        Axes to draw on; default a new figure.
+    {ax}
     which : str
         ``"critical_lower"`` (default) or ``"critical_upper"``.
 
     Returns
     -------
-    matplotlib.axes.Axes
-        The axes.
+    {returns_ax}
     """
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch, Rectangle
@@ -96,6 +96,7 @@ def plot_stability_map(ds: xr.Dataset, ax=None, which: str = "critical_lower"):
     return ax
 
 
+@filldoc
 def plot_robustness(result: RobustnessResult, ax=None, *, omega1: float | None = None):
     """Largest closed-loop real part against the relative change, critical points marked.
 
@@ -105,15 +106,13 @@ def plot_robustness(result: RobustnessResult, ax=None, *, omega1: float | None =
     ----------
     result : RobustnessResult
         From :func:`microbeam.robustness.critical_perturbations`.
-    ax : matplotlib.axes.Axes, optional
-        Axes to draw on; default a new figure.
+    {ax}
     omega1 : float, optional
         Nominal omega_1 [rad/s]; if given, a right-hand axis shows the real part in 1/s.
 
     Returns
     -------
-    matplotlib.axes.Axes
-        The axes.
+    {returns_ax}
     """
     from matplotlib.figure import Figure
 

@@ -71,6 +71,11 @@ class _RelativeChange:
         """
         return np.asarray(self._draw(rng, int(n)), dtype=float)
 
+    def _store(self, **values: float) -> None:
+        """Set the checked values of the (frozen) dataclass's fields."""
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
 
 @dataclass(frozen=True)
 class Uniform(_RelativeChange):
@@ -89,8 +94,7 @@ class Uniform(_RelativeChange):
         lo, hi = _finite("uniform lo", self.lo), _finite("uniform hi", self.hi)
         check_delta_range((lo, hi), name="uniform bounds (lo, hi)", around_zero=False,
                           example="uniform:-0.1:0.1")
-        object.__setattr__(self, "lo", lo)
-        object.__setattr__(self, "hi", hi)
+        self._store(lo=lo, hi=hi)
 
     def _draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.uniform(self.lo, self.hi, size=n)
@@ -129,8 +133,7 @@ class Normal(_RelativeChange):
                 f"on delta <= -1 (a non-positive parameter); use a smaller sd or "
                 f"truncnormal:{sd:g}:-0.9:0.9."
             )
-        object.__setattr__(self, "sd", sd)
-        object.__setattr__(self, "mean", mean)
+        self._store(sd=sd, mean=mean)
 
     def _draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.normal(self.mean, self.sd, size=n)
@@ -172,8 +175,7 @@ class TruncatedNormal(_RelativeChange):
                 f"truncnormal:{mean:g}:{sd:g}:{lo:g}:{hi:g} keeps almost no mass of the normal in "
                 f"[lo, hi]; put the mean inside [lo, hi] or widen sd."
             )
-        for k, v in (("sd", sd), ("lo", lo), ("hi", hi), ("mean", mean)):
-            object.__setattr__(self, k, v)
+        self._store(sd=sd, lo=lo, hi=hi, mean=mean)
 
     def _draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
         # inverse-CDF method of scipy's truncnorm: every draw lies in [lo, hi]

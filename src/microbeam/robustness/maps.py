@@ -154,18 +154,24 @@ def stability_map(
                                               "below 0 (NaN: none in range or invalid gains)"}),
         "critical_upper": (dims, crit["hi"], {**units, "long_name": f"critical relative change of {name} "
                                               "above 0 (NaN: none in range or invalid gains)"}),
-        "crossing_lower": (dims, kind["lo"], {"long_name": "crossing kind below 0: hopf, divergence or ''"}),
-        "crossing_upper": (dims, kind["hi"], {"long_name": "crossing kind above 0: hopf, divergence or ''"}),
-        "frequency_lower_rad_s": (dims, crit["flo"], {"units": "rad/s"}),
-        "frequency_upper_rad_s": (dims, crit["fhi"], {"units": "rad/s"}),
-        "valid_gains": (dims, valid, {"long_name": "gains satisfy eq. (26)"}),
-        "nominal_stable": (dims, nominal_stable, {"long_name": "nominal closed loop asymptotically stable"}),
+        "crossing_lower": (dims, kind["lo"], {**units, "long_name": "crossing kind below 0: hopf, divergence "
+                                              "or ''"}),
+        "crossing_upper": (dims, kind["hi"], {**units, "long_name": "crossing kind above 0: hopf, divergence "
+                                              "or ''"}),
+        "frequency_lower_rad_s": (dims, crit["flo"], {"units": "rad/s", "long_name": "frequency of the "
+                                                      "crossing below 0"}),
+        "frequency_upper_rad_s": (dims, crit["fhi"], {"units": "rad/s", "long_name": "frequency of the "
+                                                      "crossing above 0"}),
+        "valid_gains": (dims, valid, {**units, "long_name": "gains satisfy eq. (26)"}),
+        "nominal_stable": (dims, nominal_stable, {**units, "long_name": "nominal closed loop asymptotically "
+                                                  "stable"}),
         "nominal_max_real": (dims, crit["nom"], {**units, "long_name": "largest real part / omega_1 at "
                                                  "delta = 0"}),
     }
     return xr.Dataset(
         data,
-        coords={ax0: (ax0, v0, {"units": "1"}), ax1: (ax1, v1, {"units": "1"})},
+        coords={ax0: (ax0, v0, {"units": "1", "long_name": f"normalised gain {ax0}"}),
+                ax1: (ax1, v1, {"units": "1", "long_name": f"normalised gain {ax1}"})},
         attrs={
             "title": "microbeam stability map (critical perturbations over gains)",
             "param": name,

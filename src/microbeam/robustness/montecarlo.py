@@ -6,7 +6,10 @@ chosen distributions (:mod:`microbeam.robustness.distributions`), builds the pla
 :meth:`microbeam.plant.Plant.with_changes`, a batch of plants per chunk) and decides
 stability of the fixed-gain closed loop from the eigenvalues of its linearisation
 (:func:`microbeam.closed_loop.linearize`). The probability of stability is reported with a
-95 % Wilson score interval (or Clopper–Pearson on request).
+95 % Wilson score interval (or Clopper–Pearson on request). The verdicts are linear; with
+``confirm`` every sample, or a subset stratified over the linear margin, is also simulated
+nonlinearly with the batched engine and the disagreements are reported
+(:mod:`microbeam.robustness.confirm`).
 
 Reproducibility: every parameter draws from its own generator,
 ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,)))`` with ``i`` the
@@ -24,19 +27,21 @@ import numpy as np
 import xarray as xr
 
 from microbeam.closed_loop import Controller, linearize
+from microbeam.display import HtmlRepr
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.model import HubBeamModel
 from microbeam.params import PARAMETER_NAMES
 from microbeam.plant import Plant, check_uncertain_parameter
 from microbeam.progress import progress_bar
+from microbeam.robustness.confirm import NonlinearCheck, choose_samples, confirm_nonlinear
 from microbeam.robustness.distributions import INTERVALS, Distribution, Normal, TruncatedNormal, Uniform
 
 __all__ = ["MonteCarloResult", "monte_carlo"]
 
 
 @dataclass(frozen=True)
-class MonteCarloResult:
+class MonteCarloResult(HtmlRepr):
     """Result of :func:`monte_carlo`.
 
     Attributes
@@ -67,6 +72,8 @@ class MonteCarloResult:
         Modes N of the plants.
     nominal_max_real : float
         Largest real part of the nominal closed loop [1/s].
+    nonlinear : NonlinearCheck or None
+        The nonlinear confirmation, if one was asked for (``confirm``).
     """
 
     names: tuple[str, ...]
@@ -82,6 +89,7 @@ class MonteCarloResult:
     seed: int
     n_modes: int
     nominal_max_real: float
+    nonlinear: NonlinearCheck | None = None
 
     @property
     def n_samples(self) -> int:
@@ -132,6 +140,8 @@ class MonteCarloResult:
                                                        q.tolist(), strict=True)),
             "worst": self.worst,
         }
+        if self.nonlinear is not None:
+            out["nonlinear"] = self.nonlinear.to_dict()
         if include_samples:
             out["samples"] = {n: self.samples[:, j].tolist() for j, n in enumerate(self.names)}
             out["max_real_rad_s"] = self.max_real.tolist()
@@ -145,8 +155,9 @@ class MonteCarloResult:
                 for j, n in enumerate(self.names)}
         data["max_real"] = ("sample", self.max_real, {"units": "1/s",
                                                       "long_name": "largest closed-loop real part"})
-        data["stable"] = ("sample", self.stable, {"long_name": "max_real < 0"})
-        return xr.Dataset(data, coords={"sample": np.arange(self.n_samples)},
+        data["stable"] = ("sample", self.stable, {"units": "1", "long_name": "max_real < 0"})
+        sample = ("sample", np.arange(self.n_samples), {"units": "1", "long_name": "sample index"})
+        return xr.Dataset(data, coords={"sample": sample},
                           attrs={"seed": self.seed, "n_modes": self.n_modes,
                                  "probability_stable": self.probability,
                                  "ci_lo": self.ci[0], "ci_hi": self.ci[1],
@@ -168,6 +179,8 @@ def monte_carlo(
     interval: str = "wilson",
     chunk: int = 512,
     progress: bool = False,
+    confirm: int | str | None = None,
+    confirm_periods: float = 50.0,
 ) -> MonteCarloResult:
     """Probability that the fixed-gain closed loop stays stable under joint uncertainty (eq. 28).
 
@@ -190,6 +203,11 @@ def monte_carlo(
     chunk : int
         Samples linearised per batched eigenvalue call.
     {progress}
+    confirm : int or "all", optional
+        Also simulate every sample (``"all"``) or a subset of that many samples stratified over
+        the linear margin, nonlinearly (:func:`~microbeam.robustness.confirm.confirm_nonlinear`).
+    confirm_periods : float
+        Horizon of those runs in periods of each plant's first mode.
 
     Returns
     -------
@@ -238,10 +256,19 @@ def monte_carlo(
             advance(stop - start)
     stable = max_real < 0
     k = int(stable.sum())
+    check = None
+    if confirm is not None:
+        if confirm != "all" and (isinstance(confirm, bool) or not isinstance(confirm, int | np.integer)
+                                 or confirm < 1):
+            raise ParameterError(f"confirm = {confirm!r} must be a positive number of samples or 'all'.")
+        idx = choose_samples(max_real, None if confirm == "all" else int(confirm), int(seed))
+        check = confirm_nonlinear(nominal, controller, names, samples, max_real, idx, periods=confirm_periods,
+                                  stratified=idx.size < int(n_samples), chunk=min(256, int(chunk)),
+                                  progress=progress)
     return MonteCarloResult(
         names=names, distributions=dists, samples=samples, max_real=max_real,
         omega1=float(model.omega1), stable=stable, probability=k / int(n_samples),
         ci=INTERVALS[interval](k, int(n_samples), confidence), confidence=float(confidence),
         interval=interval, seed=int(seed), n_modes=n_plant,
-        nominal_max_real=float(linearize(nominal, controller).max_real),
+        nominal_max_real=float(linearize(nominal, controller).max_real), nonlinear=check,
     )

@@ -72,13 +72,7 @@ def undamped_line_residual(
     [K1 (|m12| + m22 |c|)]`` (nominal values in the denominator, so it is dimensionless
     and its sign is meaningful).
 
-    Parameters
-    ----------
-    model : HubBeamModel
-        Nominal one-mode design model.
-    controller : ControlledLagrangian
-        Controller designed on ``model``.
-    {param_name}
+    {section_cl_param}
     delta : float
         Relative change [-].
 
@@ -126,13 +120,7 @@ def undamped_line_deltas(
     the tests for several gains), which is why they do not depend on epsbar and
     omegabar, as the paper states after eq. (34).
 
-    Parameters
-    ----------
-    model : HubBeamModel
-        Nominal one-mode design model.
-    controller : ControlledLagrangian
-        Controller designed on ``model``.
-    {param_name}
+    {section_cl_param}
     delta_range : tuple of float
         ``(lo, hi)`` with ``-1 < lo < hi``.
     n_grid : int
