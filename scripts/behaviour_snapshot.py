@@ -115,8 +115,17 @@ SKIP_VARS = {"chunk_seconds"}
 #: Keys computed by a root finder to an absolute tolerance: compared to 2 * that tolerance.
 ROOT_KEYS = {"critical_lower": 2e-6, "critical_upper": 2e-6, "critical": 2e-6, "delta": 2e-6}
 
-#: Differences that are the point of a change, with the reason (case, JSON path) -> why.
-INTENDED_CHANGES: dict[tuple[str, str], str] = {
+#: Differences that are the point of a change, with the reason: ``(case, where) -> why`` accepts any
+#: difference at exactly that JSON path or ``file:variable``; ``(case, where) -> (why, max_rel)`` accepts
+#: only a numeric difference of at most ``max_rel`` (relative to the old value, or to the variable's
+#: scale in a file), and ``where`` may then end with ``*`` (a prefix; the longest matching prefix
+#: decides). Missing variables, new shapes, changed keys are never accepted by a bounded entry.
+_DOP853 = ("issue 14: the default method of simulate() and of the simulate and spillover commands is "
+           "DOP853 (DOPRI5 before), chosen by measured work; results move within the integration error of "
+           "either method at rtol 1e-8, which benchmarks/check_default_method.py measures against a "
+           "reference at rtol 1e-13")
+_STEPS = "issue 14: DOP853 takes about six times fewer steps than DOPRI5 at the same tolerance"
+INTENDED_CHANGES: dict[tuple[str, str], str | tuple[str, float]] = {
     ("simulate_scipy", ".n_accepted"): "the scipy runners step the solver themselves and count the steps "
                                        "(0.1.0 reported -1)",
     ("simulate_scipy", ".message"): "one Status vocabulary: the scipy runners report the engine's messages",
@@ -127,19 +136,25 @@ INTENDED_CHANGES: dict[tuple[str, str], str] = {
     ("sweep_grid", "grid.zarr:settling_time"): (
         "issue 14: the kernels' stage sums are generated with the tableau coefficients as literals "
         "(integrate/rk_codegen), which changes round-off; the settling time, found by root-finding on "
-        "the dense output, moves by 1.2e-9 of its scale (every other variable < 1e-9)"),
-    ("reproduce", "repro/*"): (
-        "issue 14: the default method is DOP853 (DOPRI5 before), chosen by measured work; every "
-        "trajectory moves within the integration error of either method at rtol 1e-10 (1e-9 to 7e-9 of "
-        "its scale; up to 1.2e-5 on the growing, unstable Fig. 4 run at l~ = -0.09), which "
-        "benchmarks/check_default_method.py measures against a reference at rtol 1e-13"),
-    ("reproduce", ".claims[0].value"): "as repro/*: the Fig. 2 energy drift max |dE-hat|/E-hat "
-                                       "at rtol 1e-10 is 5.1e-10 with DOP853, 2.0e-9 with DOPRI5",
-    ("reproduce", ".claims[3].value"): "as repro/* (Fig. 3 residual peak of q_f, 2e-7 relative)",
-    ("reproduce", ".claims[6].value"): "as repro/* (Fig. 3 final hub angle, 4e-7 relative)",
-    ("reproduce", ".claims[8].value.nonlinear"): "as repro/*: a growth rate fitted to the nonlinear run",
-    ("reproduce", ".claims[9].value.nonlinear"): "as repro/*: a growth rate fitted to the nonlinear run",
-    ("reproduce", ".claims[10].value.nonlinear"): "as repro/*: a growth rate fitted to the nonlinear run",
+        "the dense output, moves by 1.2e-9 of its scale (every other variable < 1e-9)", 1e-8),
+    **{(case, key): _STEPS for case in ("simulate_cl", "simulate_cl_2modes", "simulate_pd", "simulate_lqr")
+       for key in (".n_accepted", ".message")},
+    **{(case, ".*"): (_DOP853, 1e-5)
+       for case in ("simulate_cl", "simulate_cl_2modes", "simulate_pd", "simulate_lqr")},
+    ("simulate_cl", "cl.nc:*"): (_DOP853, 1e-7),
+    ("spillover", ".worst_response.*"): (_DOP853 + "; the largest, 1.1e-4, is the envelope of the third "
+                                         "mode, 2000 times smaller than the first", 2e-4),
+    ("reproduce", "repro/*"): (_DOP853.replace("rtol 1e-8", "rtol 1e-10") + " (here 1e-9 to 7e-9 of "
+                               "each variable's scale)", 2e-8),
+    ("reproduce", "repro/figure4_-0.09.nc:*"): (
+        "as repro/*, on the growing, unstable Fig. 4 run at l~ = -0.09 (its error grows with it: DOPRI5 "
+        "6.5e-6, DOP853 5.9e-7 against the reference)", 3e-5),
+    ("reproduce", ".claims[0].value"): ("as repro/*: the Fig. 2 energy drift max |dE-hat|/E-hat at rtol "
+                                        "1e-10 is 5.1e-10 with DOP853, 2.0e-9 with DOPRI5", 0.9),
+    ("reproduce", ".claims[3].value"): ("as repro/* (Fig. 3 residual peak of q_f, 2e-7 relative)", 1e-6),
+    ("reproduce", ".claims[6].value"): ("as repro/* (Fig. 3 final hub angle, 4e-7 relative)", 1e-6),
+    **{("reproduce", f".claims[{i}].value.nonlinear"): (
+        "as repro/*: a growth rate fitted to the nonlinear run (2e-8 relative)", 1e-6) for i in (8, 9, 10)},
     ("reproduce", ".initial_condition.note"): "the docs no longer cite a file outside the repository",
     ("reproduce", ".claims[2].claim"): "issue 10: Fig. 2(d) is a band of nested ellipses (two-frequency "
                                        "motion on the invariant set of constant E-hat), not a closed orbit",
@@ -234,30 +249,47 @@ def _close(a: float, b: float, atol: float) -> bool:
     return math.isclose(a, b, rel_tol=1e-9, abs_tol=atol)
 
 
-def intended_reason(case: str, where: str) -> str | None:
-    """The reason of an intended difference: an entry of :data:`INTENDED_CHANGES` for exactly
-    ``(case, where)``, or for a prefix of ``where`` written with a trailing ``*``."""
-    if (case, where) in INTENDED_CHANGES:
-        return INTENDED_CHANGES[(case, where)]
-    for (c, w), why in INTENDED_CHANGES.items():
-        if c == case and w.endswith("*") and where.startswith(w[:-1]):
-            return why
-    return None
+def intended_entry(case: str, where: str, rel: float | None) -> tuple[str, str] | None:
+    """The entry of :data:`INTENDED_CHANGES` that accepts a difference, as ``(key, why)``, or None.
+
+    ``where`` is the JSON path or ``file:variable`` of the difference and ``rel`` its measured
+    relative size (None for a difference that is not a number: keys, shapes, text).
+    """
+    entry = INTENDED_CHANGES.get((case, where))
+    key = where
+    if entry is None:
+        prefixes = [w for (c, w) in INTENDED_CHANGES if c == case and w.endswith("*")
+                    and where.startswith(w[:-1])]
+        if not prefixes:
+            return None
+        key = max(prefixes, key=len)
+        entry = INTENDED_CHANGES[(case, key)]
+    if isinstance(entry, str):
+        return None if key.endswith("*") else (key, entry)
+    why, max_rel = entry
+    return (key, why) if rel is not None and rel <= max_rel else None
 
 
-def _numeric_leaves(value) -> list[float]:
-    """The numbers of a nested list of numbers (a vector or matrix), or [] if it holds anything else."""
-    if isinstance(value, list):
-        out = []
-        for v in value:
-            sub = _numeric_leaves(v)
-            if not sub and not (isinstance(v, list) and not v):
-                return []
-            out += sub
-        return out
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        return [float(value)]
-    return []
+def _json_rel(line: str) -> float | None:
+    """The relative size of a numeric JSON difference ``'path: old != new'``, else None."""
+    try:
+        old, new = (float(v) for v in line.split(": ", 1)[1].split(" != "))
+    except (IndexError, ValueError):
+        return None
+    if not (math.isfinite(old) and math.isfinite(new)):
+        return None
+    return abs(new - old) / abs(old) if old else (0.0 if new == old else math.inf)
+
+
+def _array_rel(line: str) -> float | None:
+    """The relative size of a file difference ``'... values differ (max |diff| / scale = R)'``, else None."""
+    if "values differ (max |diff| / scale = " not in line:
+        return None
+    return float(line.rsplit("= ", 1)[1].rstrip(")"))
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[str]:
@@ -276,10 +308,15 @@ def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[str]:
     if isinstance(old, list) and isinstance(new, list):
         if len(old) != len(new):
             return [f"{path}: lengths {len(old)} != {len(new)}"]
-        leaves = _numeric_leaves(old)
-        if leaves:  # a vector or matrix is compared norm-wise: round-off of its zero entries is no change
-            atol = max(atol, 1e-9 * max(abs(v) for v in leaves if math.isfinite(v)) if any(
-                math.isfinite(v) for v in leaves) else atol)
+        n = len(old)
+        if n and all(isinstance(m, list) and len(m) == n and all(
+                isinstance(r, list) and len(r) == n and all(_is_number(v) for v in r) for r in m)
+                for m in (old, new)):
+            # a square matrix: entry (i, j) against sqrt(|a_ii a_jj|), the scale of a symmetric matrix's
+            # entries (the round-off of a zero off-diagonal is no change; every diagonal entry counts)
+            d = [abs(float(old[i][i])) for i in range(n)]
+            return [line for i in range(n) for j in range(n) for line in diff_json(
+                old[i][j], new[i][j], f"{path}[{i}][{j}]", max(atol, 1e-9 * math.sqrt(d[i] * d[j])))]
         out = []
         for i, (a, b) in enumerate(zip(old, new, strict=True)):
             out += diff_json(a, b, f"{path}[{i}]", atol)
@@ -324,9 +361,10 @@ def diff_arrays(old: dict, new: dict, label: str) -> list[str]:
     return out
 
 
-def compare(directory: Path, cases: list[tuple[str, list[str]]]) -> tuple[list[str], list[str]]:
-    """Rerun ``cases``: the differences from the recording in ``directory``, and the intended ones."""
-    problems, intended = [], []
+def compare(directory: Path, cases: list[tuple[str, list[str]]]) -> tuple[list[str], list[str], set]:
+    """Rerun ``cases``: the differences from the recording in ``directory``, the intended ones, and the
+    keys ``(case, where)`` of :data:`INTENDED_CHANGES` that accepted at least one difference."""
+    problems, intended, used = [], [], set()
     for name, argv in cases:
         rec = json.loads((directory / f"{name}.json").read_text())
         with tempfile.TemporaryDirectory() as t:
@@ -334,17 +372,20 @@ def compare(directory: Path, cases: list[tuple[str, list[str]]]) -> tuple[list[s
             code, out = _run(argv, tmp)
             if code != rec["exit"]:
                 problems.append(f"{name}: exit {code} != {rec['exit']}")
-            for d in diff_json(rec["stdout"], out):
-                why = intended_reason(name, d.split(":")[0])
-                note = f" [intended: {why}]" if why else ""
-                (intended if why else problems).append(f"{name}: {d}{note}")
+            found = [(f"{name}: {d}", d.split(":")[0], _json_rel(d)) for d in diff_json(rec["stdout"], out)]
             for f in FILES.get(name, []):
                 old = dict(np.load(directory / f"{name}__{_file_key(f)}.npz", allow_pickle=False))
                 new = {k: v for k, v in _data_vars(tmp / f).items() if k in old or k not in ADDED_VARS}
-                for d in diff_arrays(old, new, f"{name}:{f}"):
-                    why = intended_reason(name, ":".join(d.split(":")[1:3]))
-                    (intended if why else problems).append(d + (f" [intended: {why}]" if why else ""))
-    return problems, intended
+                found += [(d, ":".join(d.split(":")[1:3]), _array_rel(d))
+                          for d in diff_arrays(old, new, f"{name}:{f}")]
+            for line, where, rel in found:
+                hit = intended_entry(name, where, rel)
+                if hit:
+                    used.add((name, hit[0]))
+                    intended.append(f"{line} [intended: {hit[1]}]")
+                else:
+                    problems.append(line)
+    return problems, intended, used
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -358,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.action == "record":
         record(a.directory, cases)
         return 0
-    problems, intended = compare(a.directory, cases)
+    problems, intended, _ = compare(a.directory, cases)
     for p in intended + problems:
         print(p)
     print(f"{len(cases)} cases compared: {len(problems)} difference(s), {len(intended)} intended change(s)")

@@ -55,7 +55,7 @@ CASES: list[tuple[str, list[str]]] = [
     ("mode count 60", ["model", "--modes", "60"]),
     ("mode count 1000 (was OverflowError)", ["model", "--modes", "1000"]),
     ("simulate with 200 modes", ["simulate", "--modes", "200"]),
-    ("40 modes over 3 ms: beyond the step budget", ["simulate", "--modes", "40", "--t-end", "3e-3"]),
+    ("40 modes over 10 ms: beyond the step budget", ["simulate", "--modes", "40", "--t-end", "1e-2"]),
     ("emptied chunk file, then resume", ["sweep", "spec.toml", "--store", "damaged.zarr", "--resume"]),
     ("deleted commit record, then resume", ["sweep", "spec.toml", "--store", "nocommits.zarr", "--resume"]),
     ("leftover of a killed creation", ["sweep", "spec.toml", "--store", "fresh.zarr"]),

@@ -48,12 +48,17 @@ def test_the_recording_covers_every_case():
     assert all(case in names and why for (case, _), why in snapshot.INTENDED_CHANGES.items())
 
 
+def _declared(name: str) -> set:
+    return {key for key in snapshot.INTENDED_CHANGES if key[0] == name}
+
+
 @pytest.mark.parametrize("case", FAST_CASES, ids=[name for name, _ in FAST_CASES])
 def test_command_behaviour_unchanged(case):
-    problems, intended = snapshot.compare(GOLDEN, [case])
+    problems, intended, used = snapshot.compare(GOLDEN, [case])
     assert problems == []
-    for line in intended:  # only the listed, explained differences
-        assert "[intended: " in line, line
+    # every intended change declared for the case still happens (no stale entry hides a future change)
+    assert used == _declared(case[0]), sorted(_declared(case[0]) - used)
+    assert len(intended) >= len(used)
 
 
 def test_reproduce_behaviour_unchanged(reproduction, monkeypatch):
@@ -69,6 +74,33 @@ def test_reproduce_behaviour_unchanged(reproduction, monkeypatch):
         return 0, json.loads(json.dumps(to_jsonable(summary), indent=2))
 
     monkeypatch.setattr(snapshot, "_run", precomputed)
-    problems, intended = snapshot.compare(GOLDEN, [case])
+    problems, _, used = snapshot.compare(GOLDEN, [case])
     assert problems == []
-    assert all("[intended: " in line for line in intended), intended
+    assert used == _declared("reproduce"), sorted(_declared("reproduce") - used)
+
+
+def test_the_comparison_sees_real_changes():
+    """The comparator is not blind: small physical entries of SI matrices and vectors count, and an
+    intended-change entry accepts only a bounded numeric difference of its own kind."""
+    model = json.loads((GOLDEN / "model.json").read_text())["stdout"]
+    design = json.loads((GOLDEN / "design.json").read_text())["stdout"]
+    assert snapshot.diff_json(model, json.loads(json.dumps(model))) == []
+    changed = json.loads(json.dumps(model))
+    changed["mass_matrix"][-1][-1] *= 1.002  # the hub's modal mass (3.5e-17 beside 1e-10), 0.2 %
+    assert snapshot.diff_json(model, changed) != []
+    changed = json.loads(json.dumps(model))
+    changed["mass_matrix"][0][1] *= 1.0 + 1e-6  # a physical coupling, not round-off
+    assert snapshot.diff_json(model, changed) != []
+    eig = design["hessian_eigenvalues"]
+    for i in range(len(eig)):  # every eigenvalue counts, the smallest (~1e-17) included
+        changed = json.loads(json.dumps(design))
+        changed["hessian_eigenvalues"][i] *= 1.0 + 1e-6
+        assert snapshot.diff_json(design, changed) != [], i
+    # bounded entries: within the bound accepted, beyond it or of another kind refused
+    assert snapshot.intended_entry("simulate_cl", "cl.nc:q_f", 5e-8)
+    assert snapshot.intended_entry("simulate_cl", "cl.nc:q_f", 1e-3) is None
+    assert snapshot.intended_entry("simulate_cl", "cl.nc", None) is None  # a variable gone or new
+    assert snapshot.intended_entry("reproduce", "repro/figure4_-0.09.nc:q_f", 2e-5)
+    assert snapshot.intended_entry("reproduce", "repro/figure2.nc:q_f", 2e-5) is None
+    assert snapshot.intended_entry("simulate_cl", ".n_accepted", None)  # an exact entry takes any change
+    assert snapshot.intended_entry("model", ".mass_matrix[0][1]", 0.0) is None

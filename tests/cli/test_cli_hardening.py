@@ -200,7 +200,7 @@ def test_mode_limit_in_a_scenario_file(cli_error, write_file):
 
 
 @pytest.mark.parametrize("argv", [
-    ["simulate", "--modes", str(MAX_MODES), "--t-end", "3e-3"],
+    ["simulate", "--modes", str(MAX_MODES), "--t-end", "1e-2"],
     ["simulate", "--t-end", "100"],
     ["simulate", "--max-steps", "100", "--t-end", "3e-3"],
 ])

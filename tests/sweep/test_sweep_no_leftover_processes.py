@@ -24,7 +24,7 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="ne
 
 
 def _session_members(sid: int) -> list[int]:
-    """Pids of the processes whose session id is ``sid`` (field 6 of /proc/PID/stat)."""
+    """Pids of the live (not zombie) processes whose session id is ``sid`` (/proc/PID/stat)."""
     pids = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -33,8 +33,9 @@ def _session_members(sid: int) -> list[int]:
             stat = (entry / "stat").read_text()
         except OSError:  # the process ended while we looked
             continue
-        fields = stat[stat.rindex(")") + 2:].split()  # after "pid (comm) "
-        if int(fields[3]) == sid and int(entry.name) != os.getpid():
+        fields = stat[stat.rindex(")") + 2:].split()  # after "pid (comm) ": state, ppid, pgrp, session
+        # a zombie has exited; it waits only for init to reap it (on some machines after seconds)
+        if fields[0] != "Z" and int(fields[3]) == sid and int(entry.name) != os.getpid():
             pids.append(int(entry.name))
     return pids
 

@@ -175,7 +175,7 @@ def simulate_cmd(
     design_nonlinearity: DesignNonlinearityOpt = None,
     q_f0: Annotated[float, typer.Option("--q-f0", help="Initial first-mode deflection [m] "
                                         "(the paper's '1e-7 um' read as 1e-7 m, docs/model.md).")] = 1e-7,
-    method: MethodOpt = "dopri5",
+    method: MethodOpt = "dop853",
     rtol: RtolOpt = 1e-8,
     atol: AtolOpt = 1e-10,
     max_steps: Annotated[int, typer.Option("--max-steps", help="Step budget (accepted plus rejected) "

@@ -153,8 +153,9 @@ def rk_stages(mk, v, t, hs, y, ks, ytmp, ynew, P, w, m):
     ----------
     mk : numpy.unsignedinteger
         The method's marker (:data:`METHOD_MARKERS`).
-    v : numpy.unsignedinteger
-        The right-hand side's variant marker (:data:`~microbeam.integrate.kernel_rhs.VARIANTS`).
+    v : numpy.integer
+        The right-hand side's variant marker (:data:`~microbeam.integrate.kernel_rhs.VARIANTS`,
+        signed; its width selects the variant).
     t, hs : float
         Start time of the step and the step size.
     y : numpy.ndarray

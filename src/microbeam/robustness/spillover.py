@@ -23,6 +23,7 @@ import xarray as xr
 from microbeam.closed_loop import Controller, linearize
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
+from microbeam.integrate.options import DEFAULT_METHOD
 from microbeam.model import HubBeamModel
 from microbeam.plant import Plant, check_uncertain_parameter
 from microbeam.robustness.critical import CriticalPerturbation, critical_perturbations
@@ -250,7 +251,7 @@ def spillover(
     xtol: float = 1e-6,
     simulate_worst: bool = True,
     t_end: float = 2e-3,
-    method: str = "dopri5",
+    method: str = DEFAULT_METHOD,
     n_save: int = 2001,
     q_f: float = 1e-7,
 ) -> SpilloverResult:

@@ -37,7 +37,9 @@ __all__ = [
 
 #: Engine methods of a sweep: the compiled adaptive ones and fixed-step RK4.
 SWEEP_METHODS: tuple[str, ...] = (*RK_METHODS, "rk4-fixed")
-#: The default engine method of a sweep.
+#: The default engine method of a sweep: DOPRI5, not the package's DOP853 (``DEFAULT_METHOD``), because a
+#: sweep's peak and settling-time summaries are taken at the accepted steps, and DOP853's six times
+#: longer steps make them coarser (peak torque 2 %, settling time 3 % on the recorded sweeps).
 DEFAULT_SWEEP_METHOD = "dopri5"
 #: Devices a sweep can run on.
 SWEEP_DEVICES: tuple[str, ...] = ("cpu", "gpu")
