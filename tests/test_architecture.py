@@ -195,7 +195,8 @@ def test_module_length(name, path):
 def _text_files() -> list[Path]:
     def built(p: Path) -> bool:  # build outputs (git ignores them), not sources
         return "__pycache__" in p.parts or any(q.endswith(".egg-info") for q in p.parts) or \
-            p.suffix in {".pyc", ".so", ".nbi", ".nbc"}
+            p.suffix in {".pyc", ".so", ".nbi", ".nbc"} or \
+            any(part in {"_build", "jupyter_execute", "generated"} for part in p.relative_to(ROOT).parts)
 
     files = [p for d in (SRC, ROOT / "docs") for p in sorted(d.rglob("*")) if p.is_file() and not built(p)]
     return [*files, ROOT / "README.md"]
