@@ -30,6 +30,7 @@ import math
 import sys
 import tempfile
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -270,29 +271,20 @@ def intended_entry(case: str, where: str, rel: float | None) -> tuple[str, str] 
     return (key, why) if rel is not None and rel <= max_rel else None
 
 
-def _json_rel(line: str) -> float | None:
-    """The relative size of a numeric JSON difference ``'path: old != new'``, else None."""
-    try:
-        old, new = (float(v) for v in line.split(": ", 1)[1].split(" != "))
-    except (IndexError, ValueError):
-        return None
-    if not (math.isfinite(old) and math.isfinite(new)):
-        return None
-    return abs(new - old) / abs(old) if old else (0.0 if new == old else math.inf)
+class Difference(NamedTuple):
+    """One difference: where it is (JSON path, or ``file:variable``), what it says, and its relative
+    size when it is a number (None for keys, shapes, text)."""
 
-
-def _array_rel(line: str) -> float | None:
-    """The relative size of a file difference ``'... values differ (max |diff| / scale = R)'``, else None."""
-    if "values differ (max |diff| / scale = " not in line:
-        return None
-    return float(line.rsplit("= ", 1)[1].rstrip(")"))
+    where: str
+    text: str
+    rel: float | None = None
 
 
 def _is_number(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[str]:
+def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[Difference]:
     """Differences between two JSON values (keys, types, numbers to round-off)."""
     for prefix, tol in ABSOLUTE_PATHS.items():
         if path.startswith(prefix):
@@ -300,14 +292,14 @@ def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[str]:
     if isinstance(old, dict) and isinstance(new, dict):
         out = []
         if set(old) - SKIP_KEYS != set(new) - SKIP_KEYS - (set(ADDED_KEYS) - set(old)):
-            out.append(f"{path or '.'}: keys differ: only old {sorted(set(old) - set(new))}, "
-                       f"only new {sorted(set(new) - set(old))}")
+            out.append(Difference(path or ".", f"{path or '.'}: keys differ: only old "
+                                  f"{sorted(set(old) - set(new))}, only new {sorted(set(new) - set(old))}"))
         for k in sorted((set(old) & set(new)) - SKIP_KEYS):
             out += diff_json(old[k], new[k], f"{path}.{k}", ROOT_KEYS.get(k, atol))
         return out
     if isinstance(old, list) and isinstance(new, list):
         if len(old) != len(new):
-            return [f"{path}: lengths {len(old)} != {len(new)}"]
+            return [Difference(path, f"{path}: lengths {len(old)} != {len(new)}")]
         n = len(old)
         if n and all(isinstance(m, list) and len(m) == n and all(
                 isinstance(r, list) and len(r) == n and all(_is_number(v) for v in r) for r in m)
@@ -315,17 +307,21 @@ def diff_json(old, new, path: str = "", atol: float = 0.0) -> list[str]:
             # a square matrix: entry (i, j) against sqrt(|a_ii a_jj|), the scale of a symmetric matrix's
             # entries (the round-off of a zero off-diagonal is no change; every diagonal entry counts)
             d = [abs(float(old[i][i])) for i in range(n)]
-            return [line for i in range(n) for j in range(n) for line in diff_json(
+            return [diff for i in range(n) for j in range(n) for diff in diff_json(
                 old[i][j], new[i][j], f"{path}[{i}][{j}]", max(atol, 1e-9 * math.sqrt(d[i] * d[j])))]
         out = []
         for i, (a, b) in enumerate(zip(old, new, strict=True)):
             out += diff_json(a, b, f"{path}[{i}]", atol)
         return out
-    num = (int, float)
-    if isinstance(old, num) and isinstance(new, num) and not isinstance(old, bool) \
-            and not isinstance(new, bool):
-        return [] if _close(float(old), float(new), max(atol, 1e-300)) else [f"{path}: {old!r} != {new!r}"]
-    return [] if old == new else [f"{path}: {old!r} != {new!r}"]
+    text = f"{path}: {old!r} != {new!r}"
+    if _is_number(old) and _is_number(new):
+        a, b = float(old), float(new)
+        if _close(a, b, max(atol, 1e-300)):
+            return []
+        finite = math.isfinite(a) and math.isfinite(b)
+        rel = (abs(b - a) / abs(a) if a else math.inf) if finite else None
+        return [Difference(path, text, rel)]
+    return [] if old == new else [Difference(path, text)]
 
 
 def _scale(arrays: dict, k: str) -> float:
@@ -340,24 +336,30 @@ def _scale(arrays: dict, k: str) -> float:
     return own
 
 
-def diff_arrays(old: dict, new: dict, label: str) -> list[str]:
+def diff_arrays(old: dict, new: dict, name: str, file: str) -> list[Difference]:
     """Differences of data variables: ``max |new - old| <= 1e-9 max |old|`` per variable (norm-wise)."""
+    label = f"{name}:{file}"
     out = []
     if set(old) != set(new):
-        out.append(f"{label}: variables differ: only old {sorted(set(old) - set(new))}, only new "
-                   f"{sorted(set(new) - set(old))}")
+        out.append(Difference(file, f"{label}: variables differ: only old {sorted(set(old) - set(new))}, "
+                                    f"only new {sorted(set(new) - set(old))}"))
     for k in sorted(set(old) & set(new)):
         a, b = np.asarray(old[k]), np.asarray(new[k])
+        where = f"{file}:{k}"
         if a.shape != b.shape:
-            out.append(f"{label}:{k}: shapes {a.shape} != {b.shape}")
+            out.append(Difference(where, f"{label}:{k}: shapes {a.shape} != {b.shape}"))
         elif a.dtype.kind in "fc":
             same_nan = np.array_equal(np.isnan(a), np.isnan(b))
             err = float(np.nanmax(np.abs(a - b))) if same_nan and np.isfinite(a).any() else 0.0
-            if not same_nan or err > 1e-9 * _scale(old, k):
-                rel = err / (_scale(old, k) or 1)
-                out.append(f"{label}:{k}: values differ (max |diff| / scale = {rel:.3g})")
+            scale = _scale(old, k)
+            if not same_nan:
+                out.append(Difference(where, f"{label}:{k}: NaN pattern differs"))
+            elif err > 1e-9 * scale:
+                rel = err / (scale or 1)
+                out.append(Difference(where, f"{label}:{k}: values differ (max |diff| / scale = {rel:.3g})",
+                                      rel))
         elif not np.array_equal(a, b):
-            out.append(f"{label}:{k}: values differ")
+            out.append(Difference(where, f"{label}:{k}: values differ"))
     return out
 
 
@@ -372,19 +374,18 @@ def compare(directory: Path, cases: list[tuple[str, list[str]]]) -> tuple[list[s
             code, out = _run(argv, tmp)
             if code != rec["exit"]:
                 problems.append(f"{name}: exit {code} != {rec['exit']}")
-            found = [(f"{name}: {d}", d.split(":")[0], _json_rel(d)) for d in diff_json(rec["stdout"], out)]
+            found = [d._replace(text=f"{name}: {d.text}") for d in diff_json(rec["stdout"], out)]
             for f in FILES.get(name, []):
                 old = dict(np.load(directory / f"{name}__{_file_key(f)}.npz", allow_pickle=False))
                 new = {k: v for k, v in _data_vars(tmp / f).items() if k in old or k not in ADDED_VARS}
-                found += [(d, ":".join(d.split(":")[1:3]), _array_rel(d))
-                          for d in diff_arrays(old, new, f"{name}:{f}")]
-            for line, where, rel in found:
-                hit = intended_entry(name, where, rel)
+                found += diff_arrays(old, new, name, f)
+            for d in found:
+                hit = intended_entry(name, d.where, d.rel)
                 if hit:
                     used.add((name, hit[0]))
-                    intended.append(f"{line} [intended: {hit[1]}]")
+                    intended.append(f"{d.text} [intended: {hit[1]}]")
                 else:
-                    problems.append(line)
+                    problems.append(d.text)
     return problems, intended, used
 
 

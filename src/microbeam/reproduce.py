@@ -267,12 +267,11 @@ def reproduction_figures(result: Reproduction) -> dict:
     dict of str to matplotlib.figure.Figure
         ``figure2``, ``figure3``, ``figure4``.
     """
-    from microbeam.figures import plot_figure4, plot_response, response_units
+    from microbeam.figures import plant_label, plot_figure4, plot_response, response_units
 
     g2 = result.gains.replace(omegabar=0.0)
-    plant = result.plant.model if result.plant is not None else result.model
-    on = ("" if (plant.kinetics, plant.nonlinearity) == ("paper", "stretching")
-          else f"\non the {plant.kinetics} x {plant.nonlinearity} plant")
+    label = plant_label(result.plant.model if result.plant is not None else result.model)
+    on = f"\n{label}" if label else ""
     units = response_units([result.datasets["figure2"], result.datasets["figure3"]])
     fig4 = [result.datasets[f"figure4_{dl:+.2f}"] for dl in FIG4_LENGTH_ERRORS]
     return {

@@ -15,7 +15,7 @@ from microbeam.sweep.spec_model import DEFAULT_SWEEP_METHOD
 
 @pytest.mark.parametrize("command", [simulate_cmd, spinup_cmd, spillover])
 def test_single_run_commands_default_to_the_package_method(command) -> None:
-    # the CLI modules keep numba out of their import (a literal default): it must equal DEFAULT_METHOD
+    # the CLI keeps numba out of its import (cli.common.DEFAULT_CLI_METHOD): it must equal DEFAULT_METHOD
     assert inspect.signature(command).parameters["method"].default == DEFAULT_METHOD == "dop853"
 
 

@@ -36,6 +36,7 @@ from typer.core import TyperCommand
 from microbeam.io import check_output_dir, check_output_file, to_jsonable
 
 __all__ = [
+    "DEFAULT_CLI_METHOD",
     "AOpt",
     "AtolOpt",
     "CliExitError",
@@ -83,6 +84,9 @@ ModesOpt = Annotated[int | None, typer.Option("--modes", help="Number of assumed
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
 LengthScaleOpt = Annotated[float | None, typer.Option(
     "--length-scale", help="Material length scale l [m] of the theory.")]
+#: The commands' default method: ``microbeam.integrate.options.DEFAULT_METHOD``, spelled here so that the
+#: CLI imports no numba before a command runs (tests/cli/test_cli_defaults.py checks the two agree).
+DEFAULT_CLI_METHOD = "dop853"
 MethodOpt = Annotated[str, typer.Option(
     "--method", help="dopri5, dop853 (compiled), scipy-DOP853, scipy-RK45, scipy-Radau, scipy-LSODA.")]
 RtolOpt = Annotated[float, typer.Option("--rtol", help="Relative tolerance (nondimensional).")]

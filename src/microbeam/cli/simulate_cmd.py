@@ -17,6 +17,7 @@ from typing import Annotated
 import typer
 
 from microbeam.cli.common import (
+    DEFAULT_CLI_METHOD,
     NETCDF_SUFFIXES,
     AOpt,
     AtolOpt,
@@ -175,7 +176,7 @@ def simulate_cmd(
     design_nonlinearity: DesignNonlinearityOpt = None,
     q_f0: Annotated[float, typer.Option("--q-f0", help="Initial first-mode deflection [m] "
                                         "(the paper's '1e-7 um' read as 1e-7 m, docs/model.md).")] = 1e-7,
-    method: MethodOpt = "dop853",
+    method: MethodOpt = DEFAULT_CLI_METHOD,
     rtol: RtolOpt = 1e-8,
     atol: AtolOpt = 1e-10,
     max_steps: Annotated[int, typer.Option("--max-steps", help="Step budget (accepted plus rejected) "
@@ -233,9 +234,11 @@ def simulate_cmd(
         ds = ds.assign_attrs(message=diagnosis)
     fig = None
     if plot is not None:
-        from microbeam.figures import plot_response
+        from microbeam.figures import plant_label, plot_response
 
-        fig = plot_response(ds, title=f"{ctrl.name} controller, N = {plant.n_modes}")
+        on = plant_label(plant.model)
+        title = f"{ctrl.name} controller, N = {plant.n_modes}" + (f", {on}" if on else "")
+        fig = plot_response(ds, title=title)
     written = write_outputs(ds, out, fig, plot)
     e = ds.energy.values
     summary = {

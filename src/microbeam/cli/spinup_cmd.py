@@ -17,6 +17,7 @@ from typing import Annotated
 import typer
 
 from microbeam.cli.common import (
+    DEFAULT_CLI_METHOD,
     NETCDF_SUFFIXES,
     AtolOpt,
     CliExitError,
@@ -67,7 +68,7 @@ def spinup_cmd(
     nonlinearity: Annotated[str | None, typer.Option("--nonlinearity", help="stretching, inextensible or "
                                                      "linear (default: the scenario's, else inextensible).")]
     = None,
-    method: MethodOpt = "dop853",
+    method: MethodOpt = DEFAULT_CLI_METHOD,
     rtol: RtolOpt = 1e-10,
     atol: AtolOpt = 1e-12,
     out: DatasetOutOpt = None,

@@ -19,12 +19,13 @@ from microbeam.figures.implement import (
     plot_saturation_region,
 )
 from microbeam.figures.pareto import plot_certificate, plot_pareto
-from microbeam.figures.response import plot_figure4, plot_response, response_units
+from microbeam.figures.response import plant_label, plot_figure4, plot_response, response_units
 from microbeam.figures.robustness import plot_robustness, plot_stability_map
 from microbeam.figures.save import FIGURE_SUFFIXES, save_figure, save_figure_as
 
 __all__ = [
     "FIGURE_SUFFIXES",
+    "plant_label",
     "plot_certificate",
     "plot_figure4",
     "plot_hybrid",

@@ -48,7 +48,8 @@ def _setup_text(impl: Implementation) -> str:
     d = impl.to_dict()
     obs = d["observer"] if d["observer"] == "none" else f"{d['observer']} ({','.join(d['sensors'])})"
     return (
-        f"f_s = {d['sample_rate_hz'] / 1e6:.4g} MHz, delay = {d['delay_samples']:.3g} samples "
+        f"f_s = {d['sample_rate_hz'] / 1e6:.4g} MHz, delay = {d['delay_samples']:.3g} "
+        f"sample{'' if d['delay_samples'] == 1 else 's'} "
         f"({d['delay_s'] * 1e6:.3g} us), observer {obs}"
     )
 
@@ -134,7 +135,7 @@ def plot_min_rate(result: MinRateResult, ax: Axes | None = None) -> Axes:
 
 @filldoc
 def plot_rate_map(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
-    """Stability map over sample rate and delay: the decay rate ``f_s ln rho``, its zero and f*(delay).
+    """Stability map over sample rate and delay: the growth rate ``f_s ln rho``, its zero and f*(delay).
 
     Parameters
     ----------
@@ -156,11 +157,16 @@ def plot_rate_map(ds: xr.Dataset, ax: Axes | None = None) -> Axes:
     lo = min(float(finite.min()), -1e-9) if finite.size else -1.0
     hi = max(float(finite.max()), 1e-9) if finite.size else 1.0
     mesh = ax.pcolormesh(f, dl, z, shading="nearest", cmap="RdBu_r", norm=TwoSlopeNorm(0.0, lo, hi))
-    ax.figure.colorbar(mesh, ax=ax, label=r"decay rate $f_s \ln\rho$ [1/s] (< 0: stable)")
+    # ticks on both sides of 0: the two halves of the bar have different scales
+    ticks = np.unique(np.concatenate([np.linspace(lo, 0.0, 3), np.linspace(0.0, hi, 4)]))
+    ax.figure.colorbar(mesh, ax=ax, ticks=ticks, format="%.3g",
+                       label=r"growth rate $f_s \ln\rho$ [1/s] (< 0: stable)")
     if f.size > 1 and dl.size > 1:
         ax.contour(f, dl, ds.spectral_radius.values.T, levels=[1.0], colors="k", linewidths=0.8)
+        ax.plot([], [], "k-", lw=0.8, label=r"$\rho = 1$ on the grid")
     if np.any(np.isfinite(ds.min_sample_rate.values)):
         ax.plot(ds.min_sample_rate.values, dl, "k--", lw=0.8, label="f* (minimum stable rate)")
+    if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc="upper left")
     ax.set_xscale("log")
     ax.set_xlabel("sample rate f_s [Hz]")

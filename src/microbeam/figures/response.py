@@ -17,10 +17,28 @@ import numpy as np
 import xarray as xr
 from matplotlib.ticker import MaxNLocator
 
-__all__ = ["plot_figure4", "plot_response", "response_units", "si_prefix"]
+__all__ = ["plant_label", "plot_figure4", "plot_response", "response_units", "si_prefix"]
 
 _PREFIX = [(1e-18, "a"), (1e-15, "f"), (1e-12, "p"), (1e-9, "n"), (1e-6, "\u00b5"), (1e-3, "m"), (1.0, "")]
 _VARIABLES = {"q_f": "m", "q_theta": "rad", "energy": "J", "qdot_f": "m/s"}
+
+
+def plant_label(model) -> str:
+    """``"on the K x C plant"`` for a model with other kinetics or nonlinearity than the paper's, else ``""``.
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        The plant's model (its ``kinetics`` and ``nonlinearity``, eqs. 1-2 for the paper's).
+
+    Returns
+    -------
+    str
+        The phrase for a figure title (empty for the paper's plant, whose titles stay as they were).
+    """
+    if (model.kinetics, model.nonlinearity) == ("paper", "stretching"):
+        return ""
+    return f"on the {model.kinetics} x {model.nonlinearity} plant"
 
 
 def si_prefix(peak: float, unit: str) -> tuple[float, str]:

@@ -305,7 +305,7 @@ def integrate_batch(
     packed = systems.packed
     lanes = int(chunk)
     task = max(lanes, -(-batch // (4 * numba.get_num_threads())))
-    scal = np.array([opts.rtol, opts.atol, opts.max_steps, opts.bound])
+    scal = opts.kernel_scalars()
     args = (y0_arr, t_end_arr, band_arr, tc, scal, opts.step_controller.as_array(),
             RK_METHODS[opts.method].kernel_tableau(), packed, (*out.arrays(), coarse))
     run_tasks(lambda lo, hi: batch_task(form, lo, hi, min(lanes, hi - lo), *args), batch, task)

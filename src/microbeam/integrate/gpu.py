@@ -167,7 +167,7 @@ def integrate_gpu(
     to = cuda.to_device
     d_out = tuple(to(a) for a in out.arrays())
     d_coarse = to(coarse)
-    scal = np.array([opts.rtol, opts.atol, opts.max_steps, opts.bound])
+    scal = opts.kernel_scalars()
     blocks = -(-batch // THREADS_PER_BLOCK)
     kernel[blocks, THREADS_PER_BLOCK](
         METHOD_MARKERS[opts.method], variant(systems), to(y0_arr), to(t_end_arr), to(band_arr), to(tc),

@@ -118,6 +118,21 @@ class SolverOptions:
         """Whether the method is one of the compiled engines."""
         return self.method in RK_METHODS
 
+    def kernel_scalars(self, *extra: float) -> np.ndarray:
+        """``[rtol, atol, max_steps, bound, *extra]``: the scalars the compiled kernels read.
+
+        Parameters
+        ----------
+        *extra : float
+            Kernel-specific scalars appended after the four options.
+
+        Returns
+        -------
+        numpy.ndarray
+            The float64 array passed to the scalar, batched and GPU kernels.
+        """
+        return np.array([self.rtol, self.atol, self.max_steps, self.bound, *extra], dtype=float)
+
     @property
     def step_controller(self) -> PIController:
         """The controller the engines use: :attr:`controller`, or the method's default."""

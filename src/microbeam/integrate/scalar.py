@@ -292,7 +292,7 @@ def integrate_rk(
     y_final = np.empty(m)
     peaks = np.empty(4)
     cnt = np.empty(3, dtype=np.int64)
-    scal = np.array([opts.rtol, opts.atol, opts.max_steps, opts.bound, h0_f, fixed_f, band_f])
+    scal = opts.kernel_scalars(h0_f, fixed_f, band_f)
     code, n_valid, t_final = scalar_kernel(
         METHOD_MARKERS[opts.method], variant(system), y0_arr, t_end_f, t_save_arr, scal,
         opts.step_controller.as_array(),
