@@ -221,7 +221,9 @@ def plot_saturation_region(result: SaturationRegion, ax: Axes | None = None) -> 
         ax.contour(
             qf, qt, ds.initial_energy.values, levels=[result.level_set.energy_J], colors="k", linewidths=0.8
         )
-    ax.axvline(result.level_set.q_f0_m * 1e9, color="k", lw=0.6, ls="--", label=r"$\hat E = c^*$ (Lyapunov)")
+        ax.plot([], [], "k-", lw=0.8, label=r"$\hat E = c^*$ (Lyapunov level set)")
+    ax.axvline(result.level_set.q_f0_m * 1e9, color="k", lw=0.6, ls="--",
+               label=r"its $q_{f0}$ at $q_{\theta 0} = 0$")
     ax.set_xlabel("initial deflection q_f0 [nm]")
     ax.set_ylabel(r"initial hub angle $q_{\theta 0}$ [mrad]")
     ax.set_title(f"tau_max = {result.impl.tau_max * 1e12:.3g} pN m; {_setup_text(result.impl)}", fontsize=8)
