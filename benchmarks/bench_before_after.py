@@ -116,8 +116,8 @@ def closed_loop(N: int, kinetics: str = "paper"):
     """The Fig. 3 closed loop with an N-mode plant of the given kinetics: ``(system, y0)``."""
     from microbeam.closed_loop import nondim_system
     from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
-    from microbeam.model import HubBeamModel
-    from microbeam.plant import Plant
+    from microbeam.model.assembly import HubBeamModel
+    from microbeam.model.plant import Plant
     from microbeam.simulate import initial_state
 
     design = HubBeamModel.from_device(n_modes=1)

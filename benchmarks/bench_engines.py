@@ -70,8 +70,8 @@ def fig3(n_modes: int = 1):
     """Plant, controller, closed loop and nondimensional initial state of Fig. 3 (N plant modes)."""
     from microbeam.closed_loop import nondim_system
     from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
-    from microbeam.model import HubBeamModel
-    from microbeam.plant import Plant
+    from microbeam.model.assembly import HubBeamModel
+    from microbeam.model.plant import Plant
     from microbeam.simulate import initial_state
 
     design = HubBeamModel.from_device(n_modes=1)
@@ -146,7 +146,7 @@ def lanes_identical(system, y0, B: int):
 def lanes_heterogeneous(B: int, seed: int = 7):
     """Random gains (abar2, epsbar, omegabar), beam length (+-5 %) and q_f(0): a sweep's closed loops."""
     from microbeam.sweep.evaluate import assemble
-    from microbeam.sweep.spec import spec_from_toml
+    from microbeam.sweep.spec.reader import spec_from_toml
 
     spec = spec_from_toml(f"""
 [sweep]

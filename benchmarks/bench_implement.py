@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
     from microbeam.implement import DEFAULT_NOISE, Implementation, monte_carlo_rms, simulate_hybrid
-    from microbeam.model import HubBeamModel
+    from microbeam.model.assembly import HubBeamModel
     from microbeam.simulate import initial_state
 
     model = HubBeamModel.from_device()

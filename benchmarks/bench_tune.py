@@ -28,7 +28,7 @@ import time
 
 def run(label: str, **kwargs) -> dict:
     """Time one :func:`microbeam.control.tune` call and summarise it."""
-    from microbeam.control import tune
+    from microbeam.control.tune import tune
 
     t0 = time.perf_counter()
     res = tune(**kwargs)
@@ -66,7 +66,8 @@ def main() -> None:
     ap.add_argument("--nmode", action="store_true", help="also time the 8-mode N-mode search")
     ap.add_argument("--json", help="write the figures as JSON to this file")
     args = ap.parse_args()
-    from microbeam.control import TuneObjective, tune
+    from microbeam.control import TuneObjective
+    from microbeam.control.tune import tune
 
     tune("length=-0.1:0.1", maxiter=2, restarts=1, confirm=False)  # compile the engines first (numba cache)
     info = {

@@ -26,9 +26,9 @@ VARS = ("q_f", "q_theta", "qdot_f", "qdot_theta")
 def runs():
     """``(name, plant, controller, x0, t_end)`` of every simulation of the reproduction."""
     from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
-    from microbeam.model import HubBeamModel
-    from microbeam.plant import Plant
-    from microbeam.reproduce import FIG4_LENGTH_ERRORS, ReproduceSettings
+    from microbeam.model.assembly import HubBeamModel
+    from microbeam.model.plant import Plant
+    from microbeam.paper.reproduce import FIG4_LENGTH_ERRORS, ReproduceSettings
     from microbeam.simulate import initial_state
 
     s = ReproduceSettings()

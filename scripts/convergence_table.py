@@ -2,7 +2,7 @@
 
 Free-hub natural frequencies of the Table 1 device (classical theory, l = 0) from the
 Rayleigh-Ritz model with N = 1..12 clamped-free modes plus the hub angle, next to the exact
-roots of the free-hub frequency equation (docs/model.md, ``microbeam.modes.free_hub_betas``), and the
+roots of the free-hub frequency equation (docs/model.md, ``microbeam.model.modes.free_hub_betas``), and the
 locked-hub vs free-hub frequencies of the one-mode model of eq. (4).
 
 Run from the repository root::
@@ -16,9 +16,9 @@ import math
 
 import numpy as np
 
-from microbeam.model import HubBeamModel
-from microbeam.modes import clamped_free_betas, free_hub_betas
-from microbeam.params import TABLE1
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.modes import clamped_free_betas, free_hub_betas
+from microbeam.model.params import TABLE1
 
 N_MAX = 12
 MODES_SHOWN = 3

@@ -39,14 +39,14 @@ from pathlib import Path
 import numpy as np
 
 from microbeam.closed_loop import linearize
-from microbeam.config import load_config
 from microbeam.control import DEFAULT_GAINS, Gains, design_controlled_lagrangian
 from microbeam.control.gains import load_gains_file
 from microbeam.integrate import SolverOptions
 from microbeam.io import to_jsonable
-from microbeam.model import HubBeamModel
-from microbeam.params import TABLE1
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import TABLE1
+from microbeam.model.plant import Plant
+from microbeam.model.scenario import load_config
 from microbeam.robustness import critical_perturbations
 from microbeam.simulate import initial_state, simulate
 

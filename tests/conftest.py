@@ -9,7 +9,7 @@
 * files: ``write_file`` writes a (TOML) text into the test's temporary directory,
   ``small_grid_spec`` (``small_grid_spec_text``) is the 10-sample grid sweep the sweep-CLI tests run;
 * the section-5 reproduction, run once per session (``reproduction``, ``reproduction_result``)
-  for the tests of :mod:`microbeam.reproduce` and the behaviour-snapshot comparison.
+  for the tests of :mod:`microbeam.paper.reproduce` and the behaviour-snapshot comparison.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ matplotlib.use("Agg")  # before anything imports pyplot: no display in tests
 import pytest
 
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 from microbeam.scaling import Scales
 
 #: The repository root (tests/ is one level below it).
@@ -173,9 +173,9 @@ def small_grid_spec(write_file, small_grid_spec_text) -> Path:
 # --------------------------------------------------------------------------------------------------
 @pytest.fixture(scope="session")
 def reproduction_result(tmp_path_factory):
-    """``(out, summary, result)``: :func:`~microbeam.reproduce.run_reproduction` (no progress bar) and
-    :func:`~microbeam.reproduce.write_reproduction` into ``out`` -- what ``reproduce(out)`` does."""
-    from microbeam.reproduce import run_reproduction, write_reproduction
+    """``(out, summary, result)``: :func:`~microbeam.paper.reproduce.run_reproduction` (no progress bar) and
+    :func:`~microbeam.paper.reproduce.write_reproduction` into ``out`` -- what ``reproduce(out)`` does."""
+    from microbeam.paper.reproduce import run_reproduction, write_reproduction
 
     out = tmp_path_factory.mktemp("reproduce")
     result = run_reproduction(progress=False)

@@ -124,7 +124,8 @@ def test_the_checker_sees_the_package():
     assert {"microbeam", "microbeam.cli", "microbeam.integrate.system", "microbeam.robustness.critical"} \
         <= set(MODULES)
     graph = import_graph()
-    assert "microbeam.params" in graph["microbeam.model"]  # from microbeam.params import ...
+    # from microbeam.model.params import ...
+    assert "microbeam.model.params" in graph["microbeam.model.assembly"]
     assert "microbeam.integrate.system" in graph["microbeam.integrate"]  # a package's re-exports
     # imports inside functions are not module-level: the CLI commands import the library lazily
     assert "microbeam.simulate" not in graph["microbeam.cli.simulate_cmd"]

@@ -1,6 +1,6 @@
 """Batches of frozen objects: the one selection rule of every batch-capable object of the package.
 
-A :class:`~microbeam.params.Device` whose fields are arrays is a batch of devices, and the
+A :class:`~microbeam.model.params.Device` whose fields are arrays is a batch of devices, and the
 models, plants, gains and controllers built from it carry the same leading batch axis
 (docs/architecture.md, "One physics path"). :class:`Batched` gives all of them the same
 :meth:`~Batched.take`: every array field is indexed along its leading axis, every batched

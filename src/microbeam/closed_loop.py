@@ -23,8 +23,8 @@ from microbeam.batch import scalar_or_array
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw
 from microbeam.integrate import PolySystem
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 from microbeam.scaling import Scales
 
 __all__ = [
@@ -207,7 +207,7 @@ def nondim_inertia(model: HubBeamModel, scales: Scales) -> dict[str, Any]:
 
     With the coordinate units S = (h, ..., h, h/L), time 1/omega_1 and energy E0, the kinetic
     energy ``T = 1/2 qdot.M(q) qdot`` becomes ``T/E0 = 1/2 q~'.M~(q~) q~'`` with
-    ``M~(q~) = omega_1^2 / E0 S M(S q~) S``: each tensor of :class:`microbeam.kinetics.InertiaTerms`
+    ``M~(q~) = omega_1^2 / E0 S M(S q~) S``: each tensor of :class:`microbeam.model.kinetics.InertiaTerms`
     scales by ``omega_1^2 / E0`` times the units of the indices it carries (``M0`` by ``h^2``,
     ``mb`` by ``h a``, ``J0`` by ``a^2``, ``Ct`` by ``h^3 a``, ``Et`` by ``h^4``, ``Kc`` by
     ``a^2 h^2``, ``Z`` by ``a^2 h^4``, ``a = h/L``). The centrifugal term ``alpha q.M0 q`` of ``Mtt``
@@ -268,12 +268,6 @@ class LinearClosedLoop:
     eigenvalues: np.ndarray
     state_matrix_nondim: np.ndarray
     plant: Plant | None = None
-
-    def to_statespace(self):
-        """This loop as a python-control ``StateSpace`` (:func:`microbeam.export.closed_loop_statespace`)."""
-        from microbeam.export import closed_loop_statespace
-
-        return closed_loop_statespace(self)
 
     @property
     def max_real(self) -> Any:

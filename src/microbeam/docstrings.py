@@ -34,7 +34,7 @@ PARAMETERS: dict[str, str] = {
     "qdot_model": "qdot : array_like\n    ``(..., N+1)`` generalised velocities [m/s, rad/s].",
     "n_modes": "n_modes : int\n    Number of assumed modes N.",
     "n_modes_plant": "n_modes : int, optional\n    Modes of the plant (spillover); default the model's.",
-    "param_name": "name : str\n    Perturbed parameter (:data:`microbeam.params.PARAMETER_NAMES`).",
+    "param_name": "name : str\n    Perturbed parameter (:data:`microbeam.model.params.PARAMETER_NAMES`).",
     "delta_range": "delta_range : tuple of float\n    ``(lo, hi)`` of the relative change, -1 < lo < 0 < hi.",
     "n_grid": "n_grid : int\n    Grid points in delta used to bracket the crossings (>= 5).",
     "xtol": "xtol : float\n    Absolute tolerance of the critical delta(s) [-].",

@@ -6,7 +6,7 @@ reduces on a given plant to
     tau = kq . (q - q_ref) + kv . qdot + kc (cm . q)^3 + kcubic(q, q, q) + tau0,
 
 a linear state feedback plus the cubic term of the shaped potential (eq. 19), and, for the
-N-mode controlled Lagrangian (:mod:`microbeam.control.nmode`), an optional general cubic
+N-mode controlled Lagrangian (:mod:`microbeam.control.nmode.law`), an optional general cubic
 form ``kcubic(q, q, q) = sum kcubic[r, s, t] q_r q_s q_t`` (the root-moment feedback
 ``u^T g_f(q_f)``, docs/nmode.md). The integrators compile the first form; a general cubic
 term is folded into the hub row of the closed loop's cubic tensor by

@@ -26,8 +26,8 @@ from microbeam.closed_loop import nondim_system
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw
 from microbeam.integrate import HubProfile, SolverOptions, Status, run_method, state_derivatives
-from microbeam.kinetics import kinetic_energy_at
-from microbeam.plant import Plant, as_plant
+from microbeam.model.kinetics import kinetic_energy_at
+from microbeam.model.plant import Plant, as_plant
 from microbeam.scaling import Scales
 
 __all__ = ["MOTION_KINDS", "HubMotion", "simulate_prescribed"]
@@ -120,7 +120,7 @@ def simulate_prescribed(
     """Integrate the beam's flexible coordinates under a prescribed hub motion.
 
     The hub row of the equations of motion (eq. 4, with the plant's kinetics: the paper's
-    eq. 2 or the rotating-frame kinetics of :mod:`microbeam.kinetics`) is replaced by the
+    eq. 2 or the rotating-frame kinetics of :mod:`microbeam.model.kinetics`) is replaced by the
     profile; the flexible rows are integrated and the torque the motion needs is returned.
 
     Parameters

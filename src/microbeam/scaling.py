@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 
 __all__ = ["Scales"]
 

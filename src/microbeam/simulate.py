@@ -22,7 +22,7 @@ from microbeam.closed_loop import Controller, nondim_system
 from microbeam.errors import ParameterError
 from microbeam.feedback import embed_coordinates
 from microbeam.integrate import METHODS, SolverOptions, run_method, state_derivatives
-from microbeam.plant import Plant, as_plant
+from microbeam.model.plant import Plant, as_plant
 
 __all__ = ["METHODS", "initial_state", "simulate"]
 

@@ -13,8 +13,8 @@ import pytest
 import xarray as xr
 
 from microbeam.control import DEFAULT_GAINS, check_gains
-from microbeam.model import HubBeamModel
-from microbeam.params import Device
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import Device
 
 # ----------------------------------------------------------------------------------------
 # model
@@ -328,7 +328,7 @@ def fake_reproduce(monkeypatch):
         calls.append({"out": Path(out), "progress": progress})
         return FAKE_SUMMARY
 
-    monkeypatch.setattr("microbeam.reproduce.reproduce", fake)
+    monkeypatch.setattr("microbeam.paper.reproduce.reproduce", fake)
     return calls
 
 

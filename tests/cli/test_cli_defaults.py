@@ -10,7 +10,7 @@ from microbeam.cli.simulate_cmd import simulate_cmd
 from microbeam.cli.spinup_cmd import spinup_cmd
 from microbeam.integrate.options import DEFAULT_METHOD
 from microbeam.robustness.spillover import spillover
-from microbeam.sweep.spec_model import DEFAULT_SWEEP_METHOD
+from microbeam.sweep.spec.schema import DEFAULT_SWEEP_METHOD
 
 
 @pytest.mark.parametrize("command", [simulate_cmd, spinup_cmd, spillover])

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 from microbeam import __version__
-from microbeam import modes as _modes
+from microbeam.model import modes as _modes
 
 MAX_MODES = getattr(_modes, "MAX_MODES", 40)
 
@@ -48,7 +48,7 @@ def test_ctrl_c_in_simulate_exits_130_and_says_nothing_was_written(run, tmp_path
 
 
 def test_ctrl_c_in_reproduce_exits_130(run, tmp_path, monkeypatch, one_line_error):
-    monkeypatch.setattr("microbeam.reproduce.run_reproduction", _interrupt)
+    monkeypatch.setattr("microbeam.paper.reproduce.run_reproduction", _interrupt)
     code, _, err = run("reproduce", "--out", tmp_path / "out")
     assert code == 130
     one_line_error(err)
@@ -78,7 +78,7 @@ def no_work(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("work started before the output paths were checked")
 
-    for target in ("microbeam.simulate.simulate", "microbeam.reproduce.run_reproduction",
+    for target in ("microbeam.simulate.simulate", "microbeam.paper.reproduce.run_reproduction",
                    "microbeam.robustness.critical_perturbations", "microbeam.robustness.stability_map",
                    "microbeam.sweep.runner.run_sweep"):
         monkeypatch.setattr(target, forbidden)

@@ -7,7 +7,7 @@ import pytest
 
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 
 
 def test_model_rotating_frequencies(run_json):
@@ -81,8 +81,8 @@ def test_reproduce_passes_the_plant(run, tmp_path, monkeypatch):
         calls.append(kwargs)
         return {"claims": [], "elapsed_s": 0.0}
 
-    monkeypatch.setattr("microbeam.reproduce.reproduce", fake)
-    monkeypatch.setattr("microbeam.reproduce.main_summary_lines", lambda s: [])
+    monkeypatch.setattr("microbeam.paper.reproduce.reproduce", fake)
+    monkeypatch.setattr("microbeam.paper.reproduce.main_summary_lines", lambda s: [])
     code, _, err = run("reproduce", "--out", tmp_path / "r", "--kinetics", "full", "--nonlinearity",
                        "inextensible", "--json")
     assert code == 0, err

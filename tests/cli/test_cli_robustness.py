@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from microbeam.params import PARAMETER_NAMES
+from microbeam.model.params import PARAMETER_NAMES
 
 FAST = ["--range", "-0.2", "0.2", "--grid", "41"]
 

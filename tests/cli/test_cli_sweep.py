@@ -30,7 +30,7 @@ def test_sweep_writes_the_store_and_prints_a_summary(tmp_path, small_grid_spec, 
 
 def test_resume_after_a_partial_run(tmp_path, small_grid_spec, run) -> None:
     from microbeam.sweep.evaluate import evaluate_chunk
-    from microbeam.sweep.spec import load_spec
+    from microbeam.sweep.spec.reader import load_spec
     from microbeam.sweep.store import SweepStore
 
     store = tmp_path / "p.zarr"

@@ -13,7 +13,7 @@ import control as ct
 from microbeam.closed_loop import linearize
 from microbeam.control import LQR, PD, design_lqr, design_pd
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 from microbeam.scaling import Scales
 
 

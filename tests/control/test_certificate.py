@@ -17,10 +17,10 @@ from microbeam.control import (
 )
 from microbeam.control.certificate import convex_interval
 from microbeam.errors import GainConditionError, ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.params import TABLE1
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import TABLE1
+from microbeam.model.theories import with_length_scale
 from microbeam.scaling import Scales
-from microbeam.theories import with_length_scale
 
 NAMES = ["eq22", "eq23", "eq24", "eq25", "eq26_eps", "eq26_a3", "eq26_det", "eq26_D"]
 

@@ -21,8 +21,8 @@ from microbeam.control import (
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw, embed_coordinates
 from microbeam.integrate import PolySystem
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 from microbeam.scaling import Scales
 
 

@@ -19,7 +19,7 @@ from microbeam.control import (
     design_pd,
 )
 from microbeam.errors import GainConditionError, ParameterError
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 
 W = np.array([0.0, 1.0])  # the torque acts on the hub angle
 

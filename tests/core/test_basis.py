@@ -19,11 +19,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from microbeam.basis import CLAMPS, basis
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.params import TABLE1
-from microbeam.theories import with_length_scale
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.basis import CLAMPS, basis
+from microbeam.model.params import TABLE1
+from microbeam.model.theories import with_length_scale
 
 #: Exact omega_1..3 [rad/s] of the Table 1 device (h = 3 um) for h/l = 1, 2, 4.
 EXACT = {

@@ -10,9 +10,9 @@ from microbeam.closed_loop import nondim_system
 from microbeam.control import DEFAULT_GAINS, Gains, check_gains, design_controlled_lagrangian
 from microbeam.control.gains import GAIN_NAMES
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.params import TABLE1, Device
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import TABLE1, Device
+from microbeam.model.plant import Plant
 
 DELTAS = {"length": np.array([-0.05, 0.0, 0.04]), "youngs_modulus": np.array([0.02, -0.03, 0.0])}
 

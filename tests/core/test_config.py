@@ -1,4 +1,4 @@
-"""TOML scenario files and quantities with units (:mod:`microbeam.config`)."""
+"""TOML scenario files and quantities with units (:mod:`microbeam.model.scenario`)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import math
 import pytest
 from scipy.optimize import brentq
 
-from microbeam.config import Scenario, load_config, parse_quantity, scenario_from_dict
 from microbeam.errors import ConfigError, ParameterError, UnitError
-from microbeam.model import HubBeamModel
-from microbeam.params import TABLE1, Device
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import TABLE1, Device
+from microbeam.model.scenario import Scenario, load_config, parse_quantity, scenario_from_dict
 
 FULL_TOML = """
 [device]

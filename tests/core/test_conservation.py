@@ -1,7 +1,7 @@
 """Balance laws of the torque-free plant, integrated by the compiled engines over 100 periods.
 
 With no torque and no damping the total energy (kinetic + elastic) is conserved; with the hub
-free the total angular momentum about the hub axis (:func:`microbeam.kinetics.angular_momentum`)
+free the total angular momentum about the hub axis (:func:`microbeam.model.kinetics.angular_momentum`)
 is conserved too. Both hold for every kinetics, and they are the integrator's, not the model's,
 error: the drift must shrink with the tolerance.
 """
@@ -16,9 +16,9 @@ import pytest
 from microbeam.closed_loop import nondim_system
 from microbeam.feedback import FeedbackLaw
 from microbeam.integrate import SolverOptions, run_method
-from microbeam.kinetics import angular_momentum, kinetic_energy_at
-from microbeam.params import TABLE1
-from microbeam.plant import Plant
+from microbeam.model.kinetics import angular_momentum, kinetic_energy_at
+from microbeam.model.params import TABLE1
+from microbeam.model.plant import Plant
 
 DEVICE = dataclasses.replace(TABLE1, hub_radius=25e-6, tip_mass=2e-12)
 

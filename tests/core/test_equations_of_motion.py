@@ -1,6 +1,6 @@
 """The engines' equations of motion are Lagrange's equations of the validated kinetic energy.
 
-:func:`microbeam.kinetics.kinetic_energy_at` is checked against a symbolic derivation of the
+:func:`microbeam.model.kinetics.kinetic_energy_at` is checked against a symbolic derivation of the
 kinematics (``test_kinetics.py``). Here the right-hand side the engines integrate
 (:func:`microbeam.integrate.rhs.rhs_full_np`, fed by :func:`microbeam.closed_loop.nondim_inertia`)
 is checked against Lagrange's equations of that energy,
@@ -22,10 +22,10 @@ from microbeam.closed_loop import nondim_system
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
 from microbeam.integrate import HubProfile
 from microbeam.integrate.rhs import rhs_full_np
-from microbeam.kinetics import kinetic_energy_at, mass_matrix_at
-from microbeam.model import HubBeamModel
-from microbeam.params import TABLE1
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.kinetics import kinetic_energy_at, mass_matrix_at
+from microbeam.model.params import TABLE1
+from microbeam.model.plant import Plant
 from microbeam.scaling import Scales
 
 

@@ -1,6 +1,6 @@
 """The kinetic energy of the rotating beam (issue 11): paper, conventional and full kinematics.
 
-* the tensors of :mod:`microbeam.kinetics` against a symbolic derivation from the kinematics
+* the tensors of :mod:`microbeam.model.kinetics` against a symbolic derivation from the kinematics
   (sympy, a polynomial basis with exact integrals, N = 1 and 2, hub radius and tip mass);
 * the limits: ``paper`` with r_h = m_t = 0 is eq. (2) as before, r_h, m_t -> 0 continuously;
 * the tip mass against the exact clamped-free-with-tip-mass frequency equation;
@@ -17,17 +17,17 @@ import pytest
 import sympy as sp
 
 from microbeam.errors import ParameterError
-from microbeam.integrals import ModalIntegrals, modal_integrals, symmetrize4
-from microbeam.kinetics import (
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.integrals import ModalIntegrals, modal_integrals, symmetrize4
+from microbeam.model.kinetics import (
     KINETICS,
     angular_momentum,
     inertia_terms,
     kinetic_energy_at,
     mass_matrix_at,
 )
-from microbeam.model import HubBeamModel
-from microbeam.modes import tip_mass_betas
-from microbeam.params import TABLE1, Device
+from microbeam.model.modes import tip_mass_betas
+from microbeam.model.params import TABLE1, Device
 
 XI = sp.Symbol("xi", real=True)
 

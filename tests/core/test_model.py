@@ -1,4 +1,4 @@
-"""Rayleigh-Ritz hub-beam model (:mod:`microbeam.model`, eqs. 1-4 of the paper in N modes)."""
+"""Rayleigh-Ritz hub-beam model (:mod:`microbeam.model.assembly`, eqs. 1-4 of the paper in N modes)."""
 
 from __future__ import annotations
 
@@ -17,10 +17,10 @@ import pytest
 import sympy as sp
 
 from microbeam.errors import ParameterError
-from microbeam.integrals import modal_integrals
-from microbeam.model import HubBeamModel
-from microbeam.modes import clamped_free_betas, free_hub_betas
-from microbeam.params import TABLE1
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.integrals import modal_integrals
+from microbeam.model.modes import clamped_free_betas, free_hub_betas
+from microbeam.model.params import TABLE1
 
 ROOT = Path(__file__).resolve().parents[2]  # the repository root (tests/core/..)
 DPS = 40
@@ -149,7 +149,7 @@ def test_integration_by_parts_identities_n12():
     n = 12
     ints = modal_integrals(n)
     b = clamped_free_betas(n)
-    from microbeam.modes import mode_shapes
+    from microbeam.model.modes import mode_shapes
 
     d0 = mode_shapes(n, np.array([0.0]))[:, :, 0]
     bnd = -np.outer(d0[2], d0[3])

@@ -1,4 +1,4 @@
-"""Clamped-free eigenvalues and eigenfunctions (:mod:`microbeam.modes`, eq. 3 of the paper)."""
+"""Clamped-free eigenvalues and eigenfunctions (:mod:`microbeam.model.modes`, eq. 3 of the paper)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy.special import roots_legendre
 
-from microbeam.basis import basis
 from microbeam.errors import ParameterError
-from microbeam.modes import clamped_free_betas, mode_shapes
+from microbeam.model.basis import basis
+from microbeam.model.modes import clamped_free_betas, mode_shapes
 
 # Reference roots of 1 + cos x cosh x = 0 (docs/model.md, textbook values to 8 decimals).
 REFERENCE_BETAS = (1.87510407, 4.69409113, 7.85475744, 10.99554073, 14.13716839)

@@ -1,4 +1,4 @@
-"""Device parameters, Table 1 preset and validation (:mod:`microbeam.params`)."""
+"""Device parameters, Table 1 preset and validation (:mod:`microbeam.model.params`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import pytest
 
 from microbeam.errors import MicrobeamError, ParameterError
-from microbeam.params import PARAMETER_NAMES, TABLE1, Device
+from microbeam.model.params import PARAMETER_NAMES, TABLE1, Device
 
 POSITIVE_FIELDS = ("length", "width", "thickness", "youngs_modulus", "density", "hub_inertia")
 LENGTH_SCALES = ("length_scale", "l0", "l1", "l2")

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from microbeam.errors import ParameterError
-from microbeam.kinetics import angular_momentum
-from microbeam.params import TABLE1
-from microbeam.plant import Plant
+from microbeam.model.kinetics import angular_momentum
+from microbeam.model.params import TABLE1
+from microbeam.model.plant import Plant
 from microbeam.prescribed import HubMotion, simulate_prescribed
 
 H_KRB = float(np.sqrt(12 * 2e-7 / 4e-4))  # A = 4e-4 m^2, I = 2e-7 m^4 -> rectangular b x h

@@ -1,4 +1,4 @@
-"""Potential-energy theories (:mod:`microbeam.theories`) and their effect on the model."""
+"""Potential-energy theories (:mod:`microbeam.model.theories`) and their effect on the model."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from microbeam.errors import ParameterError
-from microbeam.integrals import modal_integrals
-from microbeam.model import HubBeamModel
-from microbeam.modes import clamped_free_betas
-from microbeam.params import TABLE1, Device
-from microbeam.theories import (
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.integrals import modal_integrals
+from microbeam.model.modes import clamped_free_betas
+from microbeam.model.params import TABLE1, Device
+from microbeam.model.theories import (
     THEORIES,
     EnergyCoefficients,
     check_theory,

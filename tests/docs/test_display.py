@@ -87,7 +87,7 @@ def test_robustness_and_monte_carlo(model, ctrl):
 
 def test_tuning_result_opts_in():
     """The tuning result shows a table like the others (the same renderer of its ``to_dict()``)."""
-    from microbeam.control.tune_result import TuneResult
+    from microbeam.control.tune.result import TuneResult
 
     assert issubclass(TuneResult, HtmlRepr)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from microbeam.display import format_value
-from microbeam.report import FIGURE_CAPTIONS, render_report
+from microbeam.report.reproduction import FIGURE_CAPTIONS, render_report
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:playwright.*")
 

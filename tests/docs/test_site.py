@@ -28,7 +28,8 @@ def test_every_public_name_is_in_the_api_reference(generated):
     out, index = generated
     import microbeam
 
-    assert "microbeam.export" in index and "microbeam.report" in index and "microbeam.display" in index
+    assert "microbeam.export.doors" in index and "microbeam.report.reproduction" in index
+    assert "microbeam.display" in index
     for name, entries in index.items():
         page = (out / f"{name}.rst").read_text()
         mod = importlib.import_module(name)

@@ -11,9 +11,9 @@ from scipy.io import loadmat
 from microbeam.closed_loop import LinearClosedLoop, linearize
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian, design_pd
 from microbeam.errors import ConfigError, ParameterError
-from microbeam.export import model_mat_contents, signal_unit, write_model_mat
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.export import model_mat_contents, signal_unit, statespace, write_model_mat
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 
 
 @pytest.mark.parametrize("n_modes", [1, 3])
@@ -21,7 +21,7 @@ def test_plant_statespace(model, n_modes):
     import control
 
     plant = Plant.from_model(model, n_modes)
-    sys = plant.to_statespace()
+    sys = statespace(plant)
     assert isinstance(sys, control.StateSpace)
     q = [f"q_{r}" for r in range(1, n_modes + 1)] + ["q_theta"]
     assert sys.state_labels == q + ["qdot_" + s[2:] for s in q]
@@ -44,12 +44,12 @@ def test_closed_loop_statespace(model, ctrl, n_modes):
 
     plant = Plant.from_model(model, n_modes).perturbed("length", -0.03)
     lin = linearize(plant, ctrl)
-    cl = lin.to_statespace()
+    cl = statespace(lin)
     np.testing.assert_allclose(np.sort_complex(control.poles(cl)), np.sort_complex(lin.eigenvalues),
                                rtol=1e-9)
     assert cl.input_labels == ["tau_d"] and cl.output_labels[-2:] == ["tip", "tau"]
     # A_cl = A + B K exactly, with K the torque output row
-    open_loop = plant.to_statespace()
+    open_loop = statespace(plant)
     k = cl.C[-1]
     np.testing.assert_allclose(open_loop.A + cl.B @ k[None, :], cl.A, rtol=0,
                                atol=1e-12 * np.abs(cl.A).max())
@@ -60,14 +60,14 @@ def test_closed_loop_statespace(model, ctrl, n_modes):
 
 def test_statespace_of_other_controllers_and_refusals(model):
     pd = design_pd(model, kpbar=1.0, kdbar=0.2)
-    cl = linearize(Plant.from_model(model), pd).to_statespace()
+    cl = statespace(linearize(Plant.from_model(model), pd))
     assert cl.nstates == 4
     batch = Plant.from_model(model).with_changes({"length": np.array([-0.01, 0.01])})
     with pytest.raises(ParameterError, match="needs one plant"):
-        batch.to_statespace()
+        statespace(batch)
     with pytest.raises(ParameterError, match="carries no plant"):
-        LinearClosedLoop(state_matrix=np.eye(4), eigenvalues=np.ones(4), state_matrix_nondim=np.eye(4)
-                         ).to_statespace()
+        statespace(LinearClosedLoop(state_matrix=np.eye(4), eigenvalues=np.ones(4),
+                                    state_matrix_nondim=np.eye(4)))
 
 
 def test_signal_units():
@@ -84,10 +84,10 @@ def test_mat_round_trip(tmp_path, n_modes):
         np.testing.assert_array_equal(np.reshape(s[key], np.shape(written[key])), written[key])
     np.testing.assert_array_equal(np.atleast_2d(s["M"]), model.mass_matrix)
     np.testing.assert_array_equal(np.reshape(s["Q"], model.quartic.shape), model.quartic)
-    plant = Plant.from_model(model).to_statespace()
+    plant = statespace(Plant.from_model(model))
     design = HubBeamModel.from_device(n_modes=1)
     loop = linearize(Plant.from_model(model), design_controlled_lagrangian(design, DEFAULT_GAINS))
-    cl = loop.to_statespace()
+    cl = statespace(loop)
     for name, sys in (("plant", plant), ("closed_loop", cl)):
         for m in "ABCD":
             np.testing.assert_allclose(np.reshape(s[name][m], getattr(sys, m).shape), getattr(sys, m),

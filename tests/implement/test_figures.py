@@ -6,7 +6,7 @@ import pytest
 
 from microbeam.errors import ParameterError
 from microbeam.figures import save_figure_as
-from microbeam.figures.implement import plot_rate_map
+from microbeam.figures.digital import plot_rate_map
 from microbeam.implement import (
     Implementation,
     analyse,
@@ -57,7 +57,7 @@ def test_analyse_report(model, ctrl):
 
 def test_remaining_errors(model, ctrl):
     from microbeam.implement import NoiseSpec, linear_loop
-    from microbeam.plant import Plant
+    from microbeam.model.plant import Plant
 
     with pytest.raises(ParameterError, match=r"plant is a batch of \(2,\) plants"):
         linear_loop(Plant.from_model(model).perturbed("length", [0.0, 0.1]), ctrl)

@@ -118,7 +118,7 @@ def test_bad_input_is_refused(model, ctrl, state_2mhz):
 
 def test_hybrid_refuses_a_configuration_dependent_mass(ctrl):
     from microbeam.implement.hybrid import hybrid_setup
-    from microbeam.plant import Plant
+    from microbeam.model.plant import Plant
 
     plant = Plant.from_device(n_modes=1, kinetics="full", nonlinearity="inextensible")
     with pytest.raises(ParameterError, match=r"hybrid simulation integrates the constant mass matrix.*"

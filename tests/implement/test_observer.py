@@ -20,7 +20,7 @@ from microbeam.implement import (
 )
 from microbeam.implement.observer import check_detectable
 from microbeam.implement.sensors import output_rows
-from microbeam.plant import Plant
+from microbeam.model.plant import Plant
 from microbeam.simulate import initial_state
 
 

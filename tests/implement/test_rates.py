@@ -97,7 +97,7 @@ def test_rate_map_refuses_bad_grids(model, ctrl):
 def test_any_plant_and_controller(model, ctrl):
     """An undamped 3-mode plant is limited by its top mode (f* ~ 2 f_3); the PD and LQR baselines sample."""
     from microbeam.control import design_lqr, design_pd
-    from microbeam.plant import Plant
+    from microbeam.model.plant import Plant
 
     assert min_sample_rate(Plant.from_model(model, 3), ctrl, Implementation(1e6)).rate_hz == pytest.approx(
         476.10e3, rel=2e-4, abs=0

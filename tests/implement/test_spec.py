@@ -7,7 +7,7 @@ import pytest
 from microbeam.errors import ParameterError
 from microbeam.implement import DEFAULT_NOISE, SENSORS, Implementation, NoiseSpec
 from microbeam.implement.sensors import output_rows
-from microbeam.modes import mode_shapes
+from microbeam.model.modes import mode_shapes
 
 
 def test_delay_in_samples_and_seconds():

@@ -15,7 +15,7 @@ from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian, design_lqr, design_pd
 from microbeam.errors import ParameterError
 from microbeam.integrate.options import DEFAULT_METHOD
-from microbeam.plant import Plant
+from microbeam.model.plant import Plant
 from microbeam.scaling import Scales
 from microbeam.simulate import METHODS, dataset, initial_state, simulate
 

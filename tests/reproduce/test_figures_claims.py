@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from microbeam.figures import plot_response
-from microbeam.reproduce import FIG4_LENGTH_ERRORS, reproduction_figures
+from microbeam.paper.reproduce import FIG4_LENGTH_ERRORS, reproduction_figures
 from microbeam.simulate import initial_state, simulate
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,7 +39,7 @@ def test_figure2_phase_plane_is_the_invariant_set_of_two_frequency_motion(reprod
 def test_two_frequency_fit_is_exact_on_a_synthetic_signal():
     import xarray as xr
 
-    from microbeam.response_analysis import two_frequency_fit
+    from microbeam.paper.measures import two_frequency_fit
 
     t = np.linspace(0, 1e-3, 4001)
     q = 9e-8 * np.cos(1.14e5 * t + 0.2) + 7e-9 * np.sin(3.08e4 * t)

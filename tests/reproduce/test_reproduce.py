@@ -11,7 +11,7 @@ import xarray as xr
 
 from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS
-from microbeam.reproduce import FIG4_LENGTH_ERRORS, envelope_rate, main_summary_lines
+from microbeam.paper.reproduce import FIG4_LENGTH_ERRORS, envelope_rate, main_summary_lines
 
 PNG = b"\x89PNG\r\n\x1a\n"
 PDF = b"%PDF-"
@@ -195,7 +195,7 @@ def test_written_files_are_the_computed_result(reproduction_result):
 
 def test_reproduce_is_run_then_write(reproduction_result, tmp_path, monkeypatch):
     """reproduce(out, ...) = write_reproduction(run_reproduction(...), out) (both tested above)."""
-    import microbeam.reproduce as rp
+    import microbeam.paper.reproduce as rp
 
     _, summary, result = reproduction_result
     calls = []
@@ -213,7 +213,7 @@ def test_reproduce_is_run_then_write(reproduction_result, tmp_path, monkeypatch)
 
 def test_reproduction_judged_on_the_full_plant():
     """The paper's controller on the full x inextensible plant: its cubic is no longer matched."""
-    from microbeam.reproduce import run_reproduction
+    from microbeam.paper.reproduce import run_reproduction
 
     res = run_reproduction(kinetics="full", nonlinearity="inextensible")
     by_claim = {c["claim"]: c for c in res.claims}

@@ -10,8 +10,8 @@ import pytest
 from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, Gains, design_controlled_lagrangian, design_pd
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.params import PARAMETER_NAMES, TABLE1
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import PARAMETER_NAMES, TABLE1
 from microbeam.robustness import (
     critical_perturbations,
     max_real_part,

@@ -12,8 +12,8 @@ from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
 from microbeam.errors import ParameterError
 from microbeam.figures import plot_robustness, plot_stability_map
-from microbeam.params import PARAMETER_NAMES
-from microbeam.plant import Plant
+from microbeam.model.params import PARAMETER_NAMES
+from microbeam.model.plant import Plant
 from microbeam.robustness import (
     Normal,
     TruncatedNormal,

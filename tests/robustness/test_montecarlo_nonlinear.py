@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from microbeam.errors import ParameterError
-from microbeam.plant import Plant
+from microbeam.model.plant import Plant
 from microbeam.robustness import Uniform, monte_carlo
 from microbeam.robustness.confirm import choose_samples, confirm_nonlinear
 

@@ -15,7 +15,7 @@ import pytest
 import xarray as xr
 
 from microbeam.sweep.runner import run_sweep
-from microbeam.sweep.spec import spec_from_toml
+from microbeam.sweep.spec.reader import spec_from_toml
 
 SPEC = """
 [sweep]

@@ -27,7 +27,7 @@ import xarray as xr
 
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import output_variables
-from microbeam.sweep.spec import load_spec
+from microbeam.sweep.spec.reader import load_spec
 
 CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())"]
 ENV = dict(os.environ, NUMBA_NUM_THREADS="1")

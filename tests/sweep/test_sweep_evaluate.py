@@ -10,11 +10,11 @@ from microbeam.closed_loop import nondim_system
 from microbeam.control import Gains, check_gains, design_controlled_lagrangian
 from microbeam.feedback import embed_coordinates
 from microbeam.integrate import Status
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 from microbeam.simulate import initial_state, simulate
 from microbeam.sweep import evaluate as ev
-from microbeam.sweep.spec import GAIN_NAMES, spec_from_toml
+from microbeam.sweep.spec.reader import GAIN_NAMES, spec_from_toml
 
 DEVICE_DIMS = """
 [device]

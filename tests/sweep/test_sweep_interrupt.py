@@ -22,7 +22,7 @@ import pytest
 import xarray as xr
 
 from microbeam.sweep.evaluate import evaluate_chunk
-from microbeam.sweep.spec import load_spec
+from microbeam.sweep.spec.reader import load_spec
 
 CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())"]
 

@@ -15,7 +15,7 @@ import pytest
 import xarray as xr
 
 from microbeam.sweep.evaluate import evaluate_chunk
-from microbeam.sweep.spec import load_spec
+from microbeam.sweep.spec.reader import load_spec
 
 # The console script's entry point (microbeam.cli.main), in a process of its own.
 CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())", "sweep"]

@@ -9,8 +9,8 @@ import pytest
 
 from microbeam.control import DEFAULT_GAINS
 from microbeam.errors import ConfigError
-from microbeam.params import TABLE1
-from microbeam.sweep.spec import (
+from microbeam.model.params import TABLE1
+from microbeam.sweep.spec.reader import (
     DIMENSION_ORDER,
     load_spec,
     spec_from_canonical,

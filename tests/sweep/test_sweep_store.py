@@ -16,7 +16,7 @@ from microbeam.integrate import Status
 from microbeam.sweep import runner
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import output_variables
-from microbeam.sweep.spec import spec_from_canonical, spec_from_toml
+from microbeam.sweep.spec.reader import spec_from_canonical, spec_from_toml
 from microbeam.sweep.store import SweepStore, open_store
 
 SPEC = """

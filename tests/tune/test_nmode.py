@@ -19,12 +19,12 @@ from microbeam.control import (
     design_controlled_lagrangian,
     design_nmode_controlled_lagrangian,
 )
-from microbeam.control.nmode_certificate import nmode_shaped_hessian
-from microbeam.control.nmode_gains import coupling_constants
+from microbeam.control.nmode.conditions import nmode_shaped_hessian
+from microbeam.control.nmode.gainset import coupling_constants
 from microbeam.errors import GainConditionError, ParameterError
 from microbeam.feedback import FeedbackLaw
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 from microbeam.scaling import Scales
 from microbeam.simulate import initial_state, simulate
 

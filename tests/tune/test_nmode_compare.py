@@ -13,12 +13,12 @@ from microbeam.control import (
     design_controlled_lagrangian,
     design_lqr,
     design_nmode_controlled_lagrangian,
-    tune,
 )
-from microbeam.control.nmode_compare import mode_table
+from microbeam.control.nmode.compare import mode_table
+from microbeam.control.tune import tune
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 
 #: The tuned N-mode design of docs/nmode.md (plant form etabar 5.487, k_g -1.106, ksbar 23.49, dsbar 23.98).
 G100 = NModeGains(1.0, 2.106, 7.593, 2.04689, 275.193)

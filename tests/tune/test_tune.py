@@ -17,13 +17,13 @@ from microbeam.control import (
     design_controlled_lagrangian,
     pareto_front,
     parse_uncertainty,
-    tune,
 )
-from microbeam.control.tune_certificate import set_decay
-from microbeam.control.tune_confirm import envelope_rate
+from microbeam.control.tune import tune
+from microbeam.control.tune.confirmation import envelope_rate
+from microbeam.control.tune.set_certificate import set_decay
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 
 QUICK = {"maxiter": 25, "restarts": 1}
 
@@ -263,9 +263,9 @@ def test_tune_on_a_device_where_the_default_gains_are_invalid():
     """The paper's gains violate eq. (26) on a metre-scale link: the search still runs and says so."""
     import dataclasses
 
-    from microbeam.control.tune_search import default_design, tune
-    from microbeam.model import HubBeamModel
-    from microbeam.params import TABLE1
+    from microbeam.control.tune.search import default_design, tune
+    from microbeam.model.assembly import HubBeamModel
+    from microbeam.model.params import TABLE1
 
     link = dataclasses.replace(TABLE1, length=1.0, width=0.02, thickness=0.003, youngs_modulus=70e9,
                                density=2700.0, hub_inertia=0.01, hub_radius=0.05, tip_mass=0.05)

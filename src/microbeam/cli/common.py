@@ -359,10 +359,10 @@ def scenario_model(config: Path | None, modes: int | None, theory: str | None, l
     the paper's whatever the scenario says (docs/high_fidelity.md); ``nonlinearity`` is then the
     design model's cubic (``--design-nonlinearity``).
     """
-    from microbeam.config import load_config
-    from microbeam.kinetics import check_kinetics
-    from microbeam.model import HubBeamModel
-    from microbeam.theories import check_nonlinearity, with_length_scale
+    from microbeam.model.assembly import HubBeamModel
+    from microbeam.model.kinetics import check_kinetics
+    from microbeam.model.scenario import load_config
+    from microbeam.model.theories import check_nonlinearity, with_length_scale
 
     sc = load_config(config)
     n = modes if modes is not None else (sc.modes or 1)

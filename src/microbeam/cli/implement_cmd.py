@@ -176,7 +176,7 @@ def implement_cmd(
     """
     from microbeam.control.lagrangian import design_controlled_lagrangian
     from microbeam.implement import Implementation, NoiseSpec
-    from microbeam.plant import Plant
+    from microbeam.model.plant import Plant
 
     if find_min_rate and as_map:
         raise ParameterError("--find-min-rate and --map are two modes; give one of them.")
@@ -294,7 +294,7 @@ def _map(plant, ctrl, ax, common, out, plot, as_json) -> None:
     }
     fig = None
     if plot is not None:
-        from microbeam.figures.implement import plot_rate_map
+        from microbeam.figures.digital import plot_rate_map
 
         fig = plot_rate_map(ds).figure
     written = write_outputs(ds, out, fig, plot)

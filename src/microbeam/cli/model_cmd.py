@@ -59,8 +59,8 @@ def model_cmd(
                                              "MATLAB .mat file.")] = None,
 ) -> None:
     """Print the Rayleigh-Ritz model (eqs. 1-4): M, K, cubic coefficients, natural frequencies."""
-    from microbeam.config import load_config
-    from microbeam.modes import check_n_modes
+    from microbeam.model.modes import check_n_modes
+    from microbeam.model.scenario import load_config
 
     output_file(mat, "--mat", (".mat",))
     if hub_rate is not None and not math.isfinite(hub_rate):
@@ -71,7 +71,7 @@ def model_cmd(
         model = scenario_model(config, n, theory, length_scale, kinetics=kinetics, nonlinearity=nonlinearity)
     summary = model.summary(hub_rate)
     if mat is not None:
-        from microbeam.export import write_model_mat
+        from microbeam.export.doors import write_model_mat
 
         write_model_mat(mat, model)
         wrote(mat)

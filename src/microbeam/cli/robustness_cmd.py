@@ -58,8 +58,8 @@ def _design(config: Path | None, a, eps, omega, si: bool, gains_file: Path | Non
 
 
 def _plant_modes(config: Path | None, modes: int | None) -> int:
-    from microbeam.config import load_config
-    from microbeam.modes import check_n_modes
+    from microbeam.model.modes import check_n_modes
+    from microbeam.model.scenario import load_config
 
     n = modes if modes is not None else (load_config(config).modes or 1)
     if n < 1:
@@ -128,7 +128,7 @@ def robustness_cmd(
     n_plant = _plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
     model, gains, ctrl = _design(config, a, eps, omega, si, gains_file, design_nonlinearity)
-    from microbeam.plant import Plant
+    from microbeam.model.plant import Plant
 
     plant = Plant.from_model(scenario_model(config, n_plant, None, None, kinetics=kinetics,
                                             nonlinearity=nonlinearity))
@@ -300,7 +300,7 @@ def spillover_cmd(
     changes of --param. The plant with the smallest margin is then simulated
     (nonlinear, dopri5) from the paper's initial condition q_f = 1e-7 m.
     """
-    from microbeam.modes import check_n_modes
+    from microbeam.model.modes import check_n_modes
     from microbeam.robustness import spillover
 
     lo, hi = _range(delta_range)

@@ -2,7 +2,7 @@
 
 Everything ``simulate`` can refuse is refused before the run (exit status 2): output paths
 (:mod:`microbeam.io`), the solver options (:class:`~microbeam.integrate.SolverOptions`), the mode
-count (:data:`~microbeam.modes.MAX_MODES`), an initial state outside the divergence bound, and a
+count (:data:`~microbeam.model.modes.MAX_MODES`), an initial state outside the divergence bound, and a
 horizon the step budget cannot cover (:func:`step_estimate`, docs/cli.md).
 """
 
@@ -92,7 +92,7 @@ def step_estimate(method: str, n_modes: int, s_end: float, rtol: float) -> float
     float or None
         Estimated number of accepted steps.
     """
-    from microbeam.modes import clamped_free_betas
+    from microbeam.model.modes import clamped_free_betas
 
     if method not in _STEP_RATES:
         return None
@@ -194,11 +194,11 @@ def simulate_cmd(
     With --controller pd, --eps and --omega are the PD gains kpbar = kp/(m22 omega_1^2) and
     kdbar = kd/(m22 omega_1) (the CL law with abar = (1, 1, 1) is this PD).
     """
-    from microbeam.config import load_config
     from microbeam.control import design_controlled_lagrangian, design_lqr, design_pd
     from microbeam.integrate import SolverOptions
-    from microbeam.modes import check_n_modes
-    from microbeam.plant import Plant
+    from microbeam.model.modes import check_n_modes
+    from microbeam.model.plant import Plant
+    from microbeam.model.scenario import load_config
     from microbeam.simulate import initial_state
 
     output_file(out, "--out", NETCDF_SUFFIXES)
@@ -279,9 +279,9 @@ def reproduce_cmd(
     The controller is designed on the paper's model; --kinetics/--nonlinearity judge the same
     claims on another plant (docs/high_fidelity.md).
     """
-    from microbeam import reproduce as rp  # looked up at call time (tests replace its functions)
-    from microbeam.kinetics import check_kinetics
-    from microbeam.theories import check_nonlinearity
+    from microbeam.model.kinetics import check_kinetics
+    from microbeam.model.theories import check_nonlinearity
+    from microbeam.paper import reproduce as rp  # looked up at call time (tests replace its functions)
 
     output_dir(out, "--out", "a directory of figures and datasets")
     check_kinetics(kinetics)

@@ -80,13 +80,13 @@ def spinup_cmd(
     Example (Kane, Ryan & Banerjee's beam in a scenario file): microbeam spinup --config krb.toml
     --omega-s 10 --t-ramp 15 --t-end 20 --modes 5.
     """
-    from microbeam.config import load_config
     from microbeam.integrate import SolverOptions
-    from microbeam.kinetics import check_kinetics
-    from microbeam.modes import check_n_modes
-    from microbeam.plant import Plant
+    from microbeam.model.kinetics import check_kinetics
+    from microbeam.model.modes import check_n_modes
+    from microbeam.model.plant import Plant
+    from microbeam.model.scenario import load_config
+    from microbeam.model.theories import check_nonlinearity
     from microbeam.prescribed import HubMotion, simulate_prescribed
-    from microbeam.theories import check_nonlinearity
 
     output_file(out, "--out", NETCDF_SUFFIXES)
     output_figure(plot)
@@ -123,7 +123,7 @@ def spinup_cmd(
     ds = simulate_prescribed(plant, HubMotion(motion.value, value, t_ramp), t_end, options=opts)
     fig = None
     if plot is not None:
-        from microbeam.figures.prescribed import plot_prescribed
+        from microbeam.figures.hubmotion import plot_prescribed
 
         fig = plot_prescribed(ds)
     written = write_outputs(ds, out, fig, plot)

@@ -43,7 +43,7 @@ def sweep_cmd(
     Ctrl-C keeps every committed chunk and exits with status 130; rerun with --resume to go on.
     """
     from microbeam.sweep.runner import SweepInterrupted, run_sweep
-    from microbeam.sweep.spec import load_spec
+    from microbeam.sweep.spec.reader import load_spec
 
     output_dir(store, "--store", "a Zarr store (a directory)")
     sp = load_spec(spec)

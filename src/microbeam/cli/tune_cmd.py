@@ -43,8 +43,8 @@ def _bounds(spec: str | None) -> dict[str, tuple[float, float]]:
 def _comparison(res):
     """The one-mode default design, the tuned design and LQR on the tuned plant (N > 1)."""
     from microbeam.control import compare_designs, design_lqr
-    from microbeam.control.tune_search import default_design
-    from microbeam.model import HubBeamModel
+    from microbeam.control.tune.search import default_design
+    from microbeam.model.assembly import HubBeamModel
 
     plant = res.plant
     default = default_design(HubBeamModel.from_device(plant.model.device, 1, plant.model.theory))
@@ -150,9 +150,10 @@ def tune_cmd(
     and confirms the worst point by a nonlinear simulation. Exit status 3 if no candidate
     satisfies eq. (26).
     """
-    from microbeam.config import load_config
-    from microbeam.control import TuneObjective, default_space, pareto_front, tune
+    from microbeam.control import TuneObjective, default_space, pareto_front
+    from microbeam.control.tune import tune
     from microbeam.figures import FIGURE_SUFFIXES
+    from microbeam.model.scenario import load_config
 
     output_file(plot, "--plot", FIGURE_SUFFIXES)  # the path policy of every command (microbeam.io)
     sc = load_config(config)

@@ -1,6 +1,6 @@
 """Controllers: controlled Lagrangian (eqs. 5-20), its stability certificate (eqs. 16-26), baselines.
 
-Also the N-mode controlled Lagrangian (:mod:`~microbeam.control.nmode`, docs/nmode.md) and the
+Also the N-mode controlled Lagrangian (:mod:`~microbeam.control.nmode.law`, docs/nmode.md) and the
 gain synthesis with a robustness certificate (:func:`tune`, docs/tuning.md).
 """
 
@@ -8,18 +8,19 @@ from microbeam.control.baselines import LQR, PD, design_lqr, design_pd
 from microbeam.control.certificate import Condition, GainCheck, check_gains, shaped_hessian
 from microbeam.control.gains import DEFAULT_GAINS, GAIN_NAMES, Gains, GainsSI
 from microbeam.control.lagrangian import ControlledLagrangian, design_controlled_lagrangian
-from microbeam.control.nmode import NModeControlledLagrangian, design_nmode_controlled_lagrangian
-from microbeam.control.nmode_certificate import check_nmode_gains
-from microbeam.control.nmode_gains import NModeGains
-from microbeam.control.tune_set import UncertaintySet, parse_uncertainty
-from microbeam.control.tune_space import GainSpace, default_space
+from microbeam.control.nmode.conditions import check_nmode_gains
+from microbeam.control.nmode.gainset import NModeGains
+from microbeam.control.nmode.law import NModeControlledLagrangian, design_nmode_controlled_lagrangian
+from microbeam.control.tune.space import GainSpace, default_space
+from microbeam.control.tune.uncertainty import UncertaintySet, parse_uncertainty
 
 #: Names served on first use (:func:`__getattr__`): they need the simulation stack (xarray), which
 #: ``import microbeam.control`` alone should not pay for.
 _LAZY = {
-    "Certificate": "tune_certificate", "certify": "tune_certificate", "TuneObjective": "tune_objective",
-    "ParetoFront": "tune_pareto", "pareto_front": "tune_pareto", "TuneResult": "tune_result",
-    "tune": "tune_search", "DesignComparison": "nmode_compare", "compare_designs": "nmode_compare",
+    "Certificate": "tune.set_certificate", "certify": "tune.set_certificate",
+    "TuneObjective": "tune.objective",
+    "ParetoFront": "tune.front", "pareto_front": "tune.front", "TuneResult": "tune.result",
+    "DesignComparison": "nmode.compare", "compare_designs": "nmode.compare",
 }
 
 
@@ -64,5 +65,4 @@ __all__ = [
     "pareto_front",
     "parse_uncertainty",
     "shaped_hessian",
-    "tune",
 ]

@@ -25,7 +25,7 @@ import numpy as np
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw, embed_coordinates
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 from microbeam.scaling import Scales
 
 __all__ = ["LQR", "PD", "design_lqr", "design_pd"]

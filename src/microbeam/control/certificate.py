@@ -30,7 +30,7 @@ from microbeam.control.gains import Gains, GainsSI, require_one_mode
 from microbeam.display import HtmlRepr
 from microbeam.docstrings import filldoc
 from microbeam.errors import GainConditionError, ParameterError
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 from microbeam.scaling import Scales
 
 __all__ = ["CONDITIONS", "Condition", "GainCheck", "check_gains", "condition_values",
@@ -323,7 +323,7 @@ def conditions_from_values(table: dict[str, tuple[str, str, str, str]], values: 
     ----------
     table : dict
         Name -> ``(equation, expression, unit, hint)`` (:data:`CONDITIONS`, or the N-mode table
-        of :mod:`microbeam.control.nmode_certificate`).
+        of :mod:`microbeam.control.nmode.conditions`).
     values : dict
         Name -> left-hand side (float or array over a batch).
     reference : dict

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 from microbeam.batch import Batched, scalar_or_array
 from microbeam.display import HtmlRepr
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 
 __all__ = ["DEFAULT_GAINS", "GAIN_NAMES", "Gains", "GainsSI", "check_damping_gain", "check_gain",
            "load_gains_file",
@@ -244,8 +244,8 @@ def load_gains_file(path) -> Gains:
     """
     import json
 
-    from microbeam.config import read_text_file
     from microbeam.errors import ConfigError
+    from microbeam.model.scenario import read_text_file
 
     text = read_text_file(path, "Gains file", "check the path passed to --gains-file")
     try:
@@ -274,7 +274,7 @@ def check_gain(name: str, value: Any) -> float | np.ndarray:
     """One normalised gain as a float, or a read-only float64 array (a batch), checked finite.
 
     The validator of :class:`Gains` (eqs. 10, 14, 20), shared by the N-mode gains of
-    :mod:`microbeam.control.nmode`.
+    :mod:`microbeam.control.nmode.law`.
 
     Parameters
     ----------

@@ -32,7 +32,7 @@ from microbeam.control.gains import Gains, GainsSI, require_one_mode
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw, embed_coordinates
-from microbeam.model import HubBeamModel
+from microbeam.model.assembly import HubBeamModel
 
 __all__ = ["ControlledLagrangian", "ShapedEnergyLaw", "design_controlled_lagrangian"]
 
@@ -44,7 +44,7 @@ class ShapedEnergyLaw:
     and its gradient (eq. 17), the energy-shaping control (eq. 13) and the energy rate along
     the matched closed loop (eq. 16) follow from ``M-hat``, ``W-hat`` (eq. 12) and the shaped
     potential alone. The controllers (:class:`ControlledLagrangian`,
-    :class:`~microbeam.control.nmode.NModeControlledLagrangian`) derive from it and provide
+    :class:`~microbeam.control.nmode.law.NModeControlledLagrangian`) derive from it and provide
     ``model``, ``gains_si`` (with ``omega``), ``m_hat``, ``minv_hat``, ``w_hat``,
     ``shaped_potential``, ``potential_gradient`` and ``_coords`` (coordinates or velocities as
     a float array, its last axis checked where the controller checks it).

@@ -10,7 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg", force=False)
 
-from microbeam.figures.implement import (
+from microbeam.figures.digital import (
     plot_hybrid,
     plot_min_rate,
     plot_noise_budget,
@@ -18,10 +18,10 @@ from microbeam.figures.implement import (
     plot_sampled_robustness,
     plot_saturation_region,
 )
-from microbeam.figures.pareto import plot_certificate, plot_pareto
-from microbeam.figures.response import plant_label, plot_figure4, plot_response, response_units
-from microbeam.figures.robustness import plot_robustness, plot_stability_map
+from microbeam.figures.margins import plot_robustness, plot_stability_map
+from microbeam.figures.responses import plant_label, plot_figure4, plot_response, response_units
 from microbeam.figures.save import FIGURE_SUFFIXES, save_figure, save_figure_as
+from microbeam.figures.tradeoff import plot_certificate, plot_pareto
 
 __all__ = [
     "FIGURE_SUFFIXES",

@@ -19,13 +19,13 @@ from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.implement.hybrid import simulate_hybrid
+from microbeam.implement.implementation import Implementation
 from microbeam.implement.loop import DigitalLoop, digital_loop
 from microbeam.implement.noise import MonteCarloRMS, NoiseRMS, monte_carlo_rms, stationary_rms
 from microbeam.implement.rates import MinRateResult, min_sample_rate
-from microbeam.implement.spec import Implementation
 from microbeam.implement.trajectory import HybridResult
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -110,7 +110,7 @@ class ImplementationReport:
 
     @filldoc
     def plot(self, fig: Figure | None = None) -> Figure:
-        """Draw the hybrid run (:func:`microbeam.figures.implement.plot_hybrid`).
+        """Draw the hybrid run (:func:`microbeam.figures.digital.plot_hybrid`).
 
         {section_plot_fig}
         """

@@ -21,13 +21,13 @@ import numpy as np
 from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
+from microbeam.implement.implementation import Implementation, check_count
 from microbeam.implement.kernel import hybrid_kernel
 from microbeam.implement.loop import DigitalLoop, digital_loop
-from microbeam.implement.spec import Implementation, check_count
 from microbeam.implement.trajectory import HybridResult, hybrid_dataset
 from microbeam.integrate import DEFAULT_OPTIONS, Status
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 
 __all__ = ["MAX_SAMPLES", "HybridSetup", "hybrid_setup", "simulate_hybrid"]
 

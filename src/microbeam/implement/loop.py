@@ -1,7 +1,7 @@
 """The sampled closed loop of a digital implementation, linearised: ``z[k+1] = F z[k] + G nu[k]``.
 
 Built from the exact discretisation (:mod:`microbeam.implement.sampling`) of the plant's linear
-loop (:func:`~microbeam.implement.linear.linear_loop`) and, with an observer, of the design
+loop (:func:`~microbeam.implement.continuous.linear_loop`) and, with an observer, of the design
 model's. Per sample the noise ``nu = (v_1 .. v_ny, q_u, n_u)`` enters: the sensor noise ``v``
 (plus ADC quantisation, as additive white noise ``Delta^2/12``), the DAC quantisation ``q_u``
 (known to the controller: it is part of the command it sent) and the driver noise ``n_u``
@@ -31,14 +31,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from microbeam.closed_loop import Controller
-from microbeam.implement.linear import LinearLoop, design_loop, linear_loop
+from microbeam.implement.continuous import LinearLoop, design_loop, linear_loop
+from microbeam.implement.implementation import Implementation
 from microbeam.implement.noisespec import NoiseSpec
 from microbeam.implement.observer import Observer, check_detectable, kalman_gain, luenberger_gain
 from microbeam.implement.sampling import SampledPlant, sample, spectral_radius, state_feedback
 from microbeam.implement.sensors import output_rows
-from microbeam.implement.spec import Implementation
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 
 __all__ = ["DigitalLoop", "design_observer", "digital_loop"]
 

@@ -33,10 +33,10 @@ from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.implement.hybrid import hybrid_setup
+from microbeam.implement.implementation import Implementation, check_count
 from microbeam.implement.loop import DigitalLoop
-from microbeam.implement.spec import Implementation, check_count
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 from microbeam.progress import progress_bar
 
 if TYPE_CHECKING:
@@ -89,11 +89,11 @@ class NoiseRMS:
 
     @filldoc
     def plot(self, ax: Axes | None = None) -> Axes:
-        """Draw the contributions (:func:`microbeam.figures.implement.plot_noise_budget`).
+        """Draw the contributions (:func:`microbeam.figures.digital.plot_noise_budget`).
 
         {section_plot_ax}
         """
-        from microbeam.figures.implement import plot_noise_budget
+        from microbeam.figures.digital import plot_noise_budget
 
         return plot_noise_budget(self, ax)
 

@@ -3,7 +3,7 @@
 :func:`rate_map` evaluates ``rho(F)`` (:func:`~microbeam.implement.rates.spectral_radii`) on a
 grid of rates and delays (in seconds or in samples) and, for each delay, the minimum stable rate
 (:func:`~microbeam.implement.rates.min_sample_rate`); the figure is
-:func:`microbeam.figures.implement.plot_rate_map`.
+:func:`microbeam.figures.digital.plot_rate_map`.
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ from numpy.typing import ArrayLike
 from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.implement.linear import delay_margin, linear_loop
+from microbeam.implement.continuous import delay_margin, linear_loop
+from microbeam.implement.implementation import Implementation
 from microbeam.implement.rates import min_sample_rate, spectral_radii
-from microbeam.implement.spec import Implementation
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 from microbeam.progress import progress_bar
 
 __all__ = ["rate_map"]

@@ -21,7 +21,7 @@ stable when the continuous loop is and its delay is within the delay margin. The
 4. verifies ``rho < 1`` at 400 log-spaced rates in ``(f*, f_hi]`` (100 for an observer loop, whose
    every rate needs a Riccati solution).
 
-The continuous delay margin (:func:`~microbeam.implement.linear.delay_margin`) explains the
+The continuous delay margin (:func:`~microbeam.implement.continuous.delay_margin`) explains the
 result: the hold acts like a delay of ``T/2``, so ``f* ~ (D + 1/2) / tau*`` for a delay of D
 samples. The stability map over rates and delays is :func:`microbeam.implement.ratemap.rate_map`.
 """
@@ -39,12 +39,12 @@ from scipy.optimize import brentq
 from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.implement.linear import DelayMargin, LinearLoop, delay_margin, design_loop, linear_loop
+from microbeam.implement.continuous import DelayMargin, LinearLoop, delay_margin, design_loop, linear_loop
+from microbeam.implement.implementation import MAX_DELAY_SAMPLES, Implementation
 from microbeam.implement.loop import digital_loop
 from microbeam.implement.sampling import sample, spectral_radius, state_feedback
-from microbeam.implement.spec import MAX_DELAY_SAMPLES, Implementation
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 from microbeam.progress import progress_bar
 
 if TYPE_CHECKING:
@@ -159,11 +159,11 @@ class MinRateResult:
 
     @filldoc
     def plot(self, ax: Axes | None = None) -> Axes:
-        """Draw rho against the rate (:func:`microbeam.figures.implement.plot_min_rate`).
+        """Draw rho against the rate (:func:`microbeam.figures.digital.plot_min_rate`).
 
         {section_plot_ax}
         """
-        from microbeam.figures.implement import plot_min_rate
+        from microbeam.figures.digital import plot_min_rate
 
         return plot_min_rate(self, ax)
 

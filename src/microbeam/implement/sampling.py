@@ -2,7 +2,7 @@
 
 Over one period ``[kT, (k+1)T)`` the hold applies ``u[k-d-1]`` on ``[kT, kT + theta T)`` and
 ``u[k-d]`` on ``[kT + theta T, (k+1)T)`` (delay ``tau_d = (d + theta) T``, see
-:mod:`microbeam.implement.spec`). Integrating ``x' = A x + B u`` over the period exactly gives
+:mod:`microbeam.implement.implementation`). Integrating ``x' = A x + B u`` over the period exactly gives
 
     x[k+1] = Phi x[k] + Gamma1 u[k-d-1] + Gamma0 u[k-d],
     Phi = e^{AT},  Gamma0 = int_0^{(1-theta)T} e^{As} ds B,

@@ -31,9 +31,9 @@ from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.implement.hybrid import simulate_hybrid
-from microbeam.implement.spec import Implementation
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, as_plant
+from microbeam.implement.implementation import Implementation
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
 from microbeam.progress import progress_bar
 from microbeam.scaling import Scales
 from microbeam.simulate import initial_state
@@ -197,11 +197,11 @@ class SaturationRegion:
 
     @filldoc
     def plot(self, ax: Axes | None = None) -> Axes:
-        """Draw the region (:func:`microbeam.figures.implement.plot_saturation_region`).
+        """Draw the region (:func:`microbeam.figures.digital.plot_saturation_region`).
 
         {section_plot_ax}
         """
-        from microbeam.figures.implement import plot_saturation_region
+        from microbeam.figures.digital import plot_saturation_region
 
         return plot_saturation_region(self, ax)
 

@@ -6,7 +6,7 @@ device reads a few outputs, each a linear function of the coordinates of eq. (3)
 * ``hub`` - the hub angle ``q_theta`` [rad] (capacitive rotary comb or optical lever on the hub);
 * ``tip`` - the tip deflection ``w(L) = sum_r phi_r(1) q_r`` [m] (optical lever at the tip);
 * ``root-strain`` - the surface strain at the root, ``eps = (h/2) w''(0) = (h/2) sum_r phi_r''(0)
-  q_r / L^2`` [-] (a piezoresistive gauge), with ``phi_r''`` from :func:`microbeam.modes.mode_shapes`.
+  q_r / L^2`` [-] (a piezoresistive gauge), with ``phi_r''`` from :func:`microbeam.model.modes.mode_shapes`.
 
 A hub-angle sensor is required by any observer: ``q_theta`` and ``qdot_theta`` do not enter the
 beam equation, so from beam sensors alone the rigid-body mode is unobservable. Noise levels and
@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.modes import mode_shapes
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.modes import mode_shapes
 
 __all__ = ["SENSORS", "Sensor", "check_sensors", "output_rows"]
 

@@ -18,10 +18,10 @@ from microbeam import __version__
 from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.feedback import embed_coordinates
+from microbeam.implement.implementation import Implementation
 from microbeam.implement.loop import DigitalLoop
-from microbeam.implement.spec import Implementation
 from microbeam.integrate import Status
-from microbeam.plant import Plant
+from microbeam.model.plant import Plant
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -80,11 +80,11 @@ class HybridResult:
 
     @filldoc
     def plot(self, fig: Figure | None = None) -> Figure:
-        """Draw the run (:func:`microbeam.figures.implement.plot_hybrid`).
+        """Draw the run (:func:`microbeam.figures.digital.plot_hybrid`).
 
         {section_plot_fig}
         """
-        from microbeam.figures.implement import plot_hybrid
+        from microbeam.figures.digital import plot_hybrid
 
         return plot_hybrid(self, fig)
 

@@ -13,8 +13,8 @@ from scipy.optimize import brentq
 from microbeam.control.gains import Gains
 from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.docstrings import filldoc
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 from microbeam.robustness.critical import critical_perturbations
 
 __all__ = ["calibrate_default_gains", "critical_lower_length"]

@@ -25,8 +25,8 @@ import numpy as np
 from microbeam.closed_loop import Controller, nondim_system
 from microbeam.errors import ParameterError
 from microbeam.integrate import Status, integrate_batch
-from microbeam.params import PARAMETER_NAMES
-from microbeam.plant import Plant
+from microbeam.model.params import PARAMETER_NAMES
+from microbeam.model.plant import Plant
 from microbeam.progress import progress_bar
 
 __all__ = ["NonlinearCheck", "choose_samples", "confirm_nonlinear"]

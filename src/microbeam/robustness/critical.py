@@ -1,7 +1,7 @@
 """Critical perturbations of a fixed-gain closed loop (section 4, eqs. 27–28; section 5, Figure 4).
 
 The plant is re-derived at a perturbed parameter value ``p = p0 (1 + delta)``
-(eq. 28, :meth:`microbeam.plant.Plant.with_changes`) while the controller stays
+(eq. 28, :meth:`microbeam.model.plant.Plant.with_changes`) while the controller stays
 designed on the nominal model. Stability of the fixed-gain closed loop is decided by
 the eigenvalues of its linearisation (:func:`microbeam.closed_loop.linearize`,
 evaluated for the whole grid of deltas at once); the critical deltas are the nearest
@@ -25,8 +25,8 @@ from microbeam.control.lagrangian import ControlledLagrangian
 from microbeam.display import HtmlRepr
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, check_uncertain_parameter
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.robustness.paper_condition import paper_condition
 from microbeam.robustness.ranges import check_delta_range
 
@@ -343,7 +343,7 @@ def critical_perturbations(
     {model_nominal}
     {controller_fixed}
     name : str
-        Parameter (:data:`microbeam.params.PARAMETER_NAMES`).
+        Parameter (:data:`microbeam.model.params.PARAMETER_NAMES`).
     {delta_range}
     n_grid : int
         Grid points for bracketing (the nearest sign change on each side of 0 is refined).

@@ -21,7 +21,7 @@ import numpy as np
 from scipy import stats
 
 from microbeam.errors import ParameterError
-from microbeam.params import PARAMETER_NAMES
+from microbeam.model.params import PARAMETER_NAMES
 from microbeam.robustness.ranges import check_delta_range
 
 __all__ = [

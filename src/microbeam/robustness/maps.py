@@ -28,8 +28,8 @@ from microbeam.control.gains import GAIN_NAMES, Gains
 from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.plant import check_uncertain_parameter
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import check_uncertain_parameter
 from microbeam.progress import progress_bar
 from microbeam.robustness.critical import nearest_crossings, perturbed_plant
 from microbeam.robustness.ranges import check_delta_range

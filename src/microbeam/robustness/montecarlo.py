@@ -3,7 +3,7 @@
 Each sample draws relative changes ``delta_k`` of several device parameters from
 chosen distributions (:mod:`microbeam.robustness.distributions`), builds the plant
 ``p_k = p0_k (1 + delta_k)`` (eq. 28, all changes relative to the *nominal* device,
-:meth:`microbeam.plant.Plant.with_changes`, a batch of plants per chunk) and decides
+:meth:`microbeam.model.plant.Plant.with_changes`, a batch of plants per chunk) and decides
 stability of the fixed-gain closed loop from the eigenvalues of its linearisation
 (:func:`microbeam.closed_loop.linearize`). The probability of stability is reported with a
 95 % Wilson score interval (or Clopper–Pearson on request). The verdicts are linear; with
@@ -13,7 +13,7 @@ nonlinearly with the batched engine and the disagreements are reported
 
 Reproducibility: every parameter draws from its own generator,
 ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,)))`` with ``i`` the
-parameter's index in :data:`microbeam.params.PARAMETER_NAMES`. The samples of one
+parameter's index in :data:`microbeam.model.params.PARAMETER_NAMES`. The samples of one
 parameter therefore depend only on the seed, its distribution and ``n_samples`` --
 not on the order of the specification or on which other parameters are included.
 """
@@ -30,9 +30,9 @@ from microbeam.closed_loop import Controller, linearize
 from microbeam.display import HtmlRepr
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.params import PARAMETER_NAMES
-from microbeam.plant import Plant, check_uncertain_parameter
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import PARAMETER_NAMES
+from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.progress import progress_bar
 from microbeam.robustness.confirm import NonlinearCheck, choose_samples, confirm_nonlinear
 from microbeam.robustness.distributions import INTERVALS, Distribution, Normal, TruncatedNormal, Uniform
@@ -47,7 +47,7 @@ class MonteCarloResult(HtmlRepr):
     Attributes
     ----------
     names : tuple of str
-        Perturbed parameters, in :data:`~microbeam.params.PARAMETER_NAMES` order.
+        Perturbed parameters, in :data:`~microbeam.model.params.PARAMETER_NAMES` order.
     distributions : tuple of Distribution
         Their distributions.
     samples : numpy.ndarray

@@ -26,8 +26,8 @@ from microbeam.closed_loop import check_design_pair
 from microbeam.control.certificate import shaped_hessian
 from microbeam.control.lagrangian import ControlledLagrangian
 from microbeam.docstrings import filldoc
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 from microbeam.scaling import Scales
 
 __all__ = ["PaperCondition", "paper_condition"]

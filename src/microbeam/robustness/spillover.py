@@ -24,8 +24,8 @@ from microbeam.closed_loop import Controller, linearize
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.integrate.options import DEFAULT_METHOD
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, check_uncertain_parameter
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.robustness.critical import CriticalPerturbation, critical_perturbations
 from microbeam.simulate import initial_state, simulate
 

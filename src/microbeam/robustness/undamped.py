@@ -20,8 +20,8 @@ from microbeam.control.gains import require_one_mode
 from microbeam.control.lagrangian import ControlledLagrangian
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant, check_uncertain_parameter
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.robustness.ranges import check_delta_range
 
 __all__ = ["UndampedLineMode", "undamped_line_deltas", "undamped_line_residual"]

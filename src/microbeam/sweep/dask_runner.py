@@ -16,7 +16,7 @@ from typing import Any
 from microbeam.errors import ConfigError
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import ChunkResult
-from microbeam.sweep.spec import SweepSpec
+from microbeam.sweep.spec.reader import SweepSpec
 
 __all__ = [
     "THREAD_ENV",

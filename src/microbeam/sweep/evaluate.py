@@ -6,11 +6,11 @@ For a block of samples this module
    the initial condition varies assembles one closed loop and shares it between all lanes
    (a zero-stride view, no copies);
 2. builds, for the ``U`` unique rows at once, the design models and the gains
-   (:meth:`microbeam.model.HubBeamModel.from_device` and :meth:`microbeam.control.Gains.to_si`
+   (:meth:`microbeam.model.assembly.HubBeamModel.from_device` and :meth:`microbeam.control.Gains.to_si`
    on a batch), checks eqs. (22)–(26) (:func:`microbeam.control.check_gains`), and for the
    rows whose gains are valid designs the controlled Lagrangian
    (:func:`microbeam.control.design_controlled_lagrangian`), derives the perturbed plants
-   (:meth:`microbeam.plant.Plant.with_changes`) and writes the closed loops in the engine's
+   (:meth:`microbeam.model.plant.Plant.with_changes`) and writes the closed loops in the engine's
    variables (:func:`microbeam.closed_loop.nondim_system`) -- the same functions a single
    run calls, on arrays;
 3. integrates the valid samples with the spec's engine -- :func:`microbeam.integrate.integrate_batch`
@@ -40,10 +40,10 @@ from microbeam.control.gains import Gains
 from microbeam.control.lagrangian import ControlledLagrangian, design_controlled_lagrangian
 from microbeam.errors import ConfigError
 from microbeam.integrate import Status, integrate_batch
-from microbeam.model import HubBeamModel
-from microbeam.plant import Plant
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant
 from microbeam.sweep.outputs import ChunkResult, output_variables
-from microbeam.sweep.spec import GAIN_NAMES, SweepSpec
+from microbeam.sweep.spec.reader import GAIN_NAMES, SweepSpec
 
 __all__ = ["ENGINE_CHUNK", "SweepSystems", "assemble", "evaluate_block", "evaluate_chunk"]
 
@@ -115,7 +115,7 @@ def assemble(spec: SweepSpec, params: dict[str, np.ndarray]) -> SweepSystems:
     spec : SweepSpec
         The sweep (plant modes, theory, nominal device, device-change targets).
     params : dict of str to numpy.ndarray
-        ``(U,)`` arrays: every gain of :data:`~microbeam.sweep.spec.GAIN_NAMES` and the
+        ``(U,)`` arrays: every gain of :data:`~microbeam.sweep.spec.reader.GAIN_NAMES` and the
         ``d_<parameter>`` relative changes of the spec's device dimensions.
 
     Returns

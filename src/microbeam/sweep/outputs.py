@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from microbeam.integrate.status import Status
-from microbeam.sweep.spec import SweepSpec
+from microbeam.sweep.spec.reader import SweepSpec
 
 __all__ = ["ChunkResult", "output_variables", "state_labels"]
 

@@ -39,7 +39,7 @@ from microbeam.progress import progress_bar
 from microbeam.sweep.dask_runner import dask_client, evaluate_distributed, parse_cluster
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import ChunkResult
-from microbeam.sweep.spec import SweepSpec
+from microbeam.sweep.spec.reader import SweepSpec
 from microbeam.sweep.store import SweepStore, open_store
 from microbeam.sweep.store_integrity import Repair, remove_creation_leftovers
 

@@ -62,7 +62,7 @@ import zarr
 from microbeam.errors import ConfigError, StoreMismatchError
 from microbeam.io import fsync_path, make_dirs_durable
 from microbeam.sweep.outputs import ChunkResult, output_variables
-from microbeam.sweep.spec import SweepSpec, spec_from_canonical
+from microbeam.sweep.spec.reader import SweepSpec, spec_from_canonical
 from microbeam.sweep.store_integrity import (
     DIGESTS,
     Repair,

@@ -17,7 +17,7 @@ import zarr
 from microbeam import __version__
 from microbeam.integrate.status import Status
 from microbeam.sweep.outputs import output_variables, state_labels
-from microbeam.sweep.spec import SweepSpec
+from microbeam.sweep.spec.reader import SweepSpec
 
 __all__ = ["READABLE_FORMATS", "STORE_FORMAT", "consolidate", "initialise_store", "input_attrs"]
 

@@ -1,0 +1,394 @@
+"""Rayleigh–Ritz model of the hub–microbeam system (eqs. 1–4, generalised to N modes).
+
+With ``w(x, t) = sum_r phi_r(x/L) q_r(t)`` (eq. 3) and the generalised
+coordinates ``q = (q_1, ..., q_N, q_theta)``, the kinetic energy of eq. (2)
+gives a *constant* mass matrix
+
+    M_rs = rho A L delta_rs,           M_r,theta = rho A L^2 int_0^1 xi phi_r dxi,
+    M_theta,theta = J_h + rho A L^3 / 3,
+
+and the potential energy of eq. (1) (or another theory, :mod:`microbeam.model.theories`)
+gives ``U = 1/2 q_f^T K q_f + sum Q_rstu q_r q_s q_t q_u`` with a symmetric
+4-index tensor Q. The equations of motion are
+
+    M q'' + [K q_f + 4 Q(q_f, q_f, q_f); 0] = [0; tau],
+
+which for N = 1 is eq. (4) with ``K1 = K_11`` and ``K2 = -4 Q_1111`` (the
+stretching energy is positive, so the force hardens and K2 < 0 in eq. (4)'s
+sign convention ``K1 q_f - K2 q_f^3``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from microbeam.batch import Batched, scalar_or_array
+from microbeam.docstrings import filldoc
+from microbeam.errors import ParameterError
+from microbeam.model.integrals import frozen
+from microbeam.model.kinetics import InertiaTerms, inertia_terms, mass_matrix_at, stiffness_at_rate
+from microbeam.model.modes import check_n_modes
+from microbeam.model.params import TABLE1, Device
+from microbeam.model.theories import basis_integrals, check_nonlinearity, check_theory, elastic_tensors
+
+__all__ = ["HubBeamModel", "generalized_eigvalsh"]
+
+
+def generalized_eigvalsh(k: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Eigenvalues of ``K v = lambda M v`` (``M`` SPD), ascending, for stacks ``(..., N, N)``.
+
+    Reduced to a standard symmetric problem with the Cholesky factor of ``M``
+    (``L^-1 K L^-T``), which numpy solves batched.
+
+    Parameters
+    ----------
+    k, m : numpy.ndarray
+        ``(..., N, N)`` symmetric ``K`` and symmetric positive definite ``M``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., N)`` eigenvalues.
+    """
+    chol = np.linalg.cholesky(m)
+    a = np.linalg.solve(chol, k)
+    a = np.linalg.solve(chol, np.swapaxes(a, -1, -2))
+    return np.linalg.eigvalsh(0.5 * (a + np.swapaxes(a, -1, -2)))
+
+
+@dataclass(frozen=True, eq=False)
+class HubBeamModel(Batched):
+    """Rayleigh–Ritz model of eq. (4) with N clamped-free modes plus the hub angle.
+
+    Build it with :meth:`from_device`. Coordinates are ordered
+    ``q = (q_1, ..., q_N, q_theta)``: modal deflections [m] then hub angle [rad]. A
+    batched device (:attr:`Device.batch_shape`) gives a batch of models: every matrix
+    carries the leading batch axes and every method broadcasts over them.
+
+    Attributes
+    ----------
+    device : Device
+        The device the model was derived from.
+    n_modes : int
+        Number of flexible modes N.
+    theory : str
+        Potential-energy formulation (:data:`microbeam.model.theories.THEORIES`).
+    mass_matrix : numpy.ndarray
+        ``(..., N+1, N+1)`` mass matrix M of eq. (4) [kg, kg m, kg m^2]: constant for the
+        ``paper`` kinetics, the value at zero deflection ``M(0)`` otherwise
+        (:func:`microbeam.model.kinetics.mass_matrix_at` gives ``M(q)``).
+    stiffness : numpy.ndarray
+        ``(..., N, N)`` linear modal stiffness K [N/m].
+    quartic : numpy.ndarray
+        ``(..., N, N, N, N)`` symmetric tensor Q [N/m^3] with ``U4 = Q q q q q``.
+    tip : numpy.ndarray
+        ``(N,)`` mode tip values phi_r(1): tip deflection ``w(L) = tip @ q_f`` [m].
+    kinetics : str
+        Kinetic energy (:data:`microbeam.model.kinetics.KINETICS`): ``paper`` (eq. 2), ``conventional``
+        or ``full``.
+    nonlinearity : str
+        Geometric nonlinearity (:data:`microbeam.model.theories.NONLINEARITIES`).
+    inertia : InertiaTerms
+        The kinetic tensors of :mod:`microbeam.model.kinetics` (M(q), centrifugal and Coriolis terms).
+    clamp : str
+        Clamp condition of the basis (:mod:`microbeam.model.basis`): ``natural`` (clamped-free modes) or
+        ``kong`` (w''(0) = 0, strain-gradient theory).
+    """
+
+    device: Device
+    n_modes: int
+    theory: str
+    mass_matrix: np.ndarray = field(repr=False)
+    stiffness: np.ndarray = field(repr=False)
+    quartic: np.ndarray = field(repr=False)
+    tip: np.ndarray = field(repr=False)
+    kinetics: str = "paper"
+    nonlinearity: str = "stretching"
+    inertia: InertiaTerms | None = field(default=None, repr=False)
+    clamp: str = "natural"
+
+    _shared_fields = ("tip",)
+
+    @classmethod
+    def from_device(
+        cls, device: Device = TABLE1, n_modes: int = 1, theory: str = "paper", *,
+        kinetics: str = "paper", nonlinearity: str = "stretching", clamp: str = "natural",
+    ) -> HubBeamModel:
+        """Assemble the model of eqs. (1)–(4) for a device.
+
+        Parameters
+        ----------
+        device : Device, optional
+            Device parameters (SI); default :data:`microbeam.model.params.TABLE1`.
+        n_modes : int, optional
+            Number of clamped-free assumed modes N (eq. 3); default 1 (the paper).
+        theory : str, optional
+            Potential-energy formulation; default ``"paper"`` (eq. 1 as written).
+        kinetics : str, optional
+            Kinetic energy: ``"paper"`` (eq. 2, default), ``"conventional"`` or ``"full"``
+            (:mod:`microbeam.model.kinetics`).
+        nonlinearity : str, optional
+            ``"stretching"`` (eq. 1, default), ``"inextensible"`` or ``"linear"``
+            (:func:`microbeam.model.theories.energy_coefficients`).
+        clamp : str, optional
+            ``"natural"`` (default) or ``"kong"`` (:mod:`microbeam.model.basis`; strain-gradient only, one
+            device at a time: the basis depends on the device's length scales).
+
+        Returns
+        -------
+        HubBeamModel
+            The frozen model.
+        """
+        if not isinstance(device, Device):
+            raise ParameterError(
+                f"device must be a microbeam.Device, got {type(device).__name__}; "
+                f"build one with Device(length=..., ...) or load_config(...)."
+            )
+        n_modes = check_n_modes(n_modes)
+        check_theory(theory)
+        check_nonlinearity(nonlinearity)
+        ints = basis_integrals(device, n_modes, theory, clamp)
+        inertia = inertia_terms(device, n_modes, kinetics, integrals=ints)
+        stiffness, quartic = elastic_tensors(device, n_modes, theory, nonlinearity, integrals=ints)
+        return cls(
+            device=device,
+            n_modes=n_modes,
+            theory=theory,
+            mass_matrix=frozen(mass_matrix_at(inertia, np.zeros(n_modes + 1))),
+            stiffness=frozen(stiffness),
+            quartic=frozen(quartic),
+            tip=ints.tip,
+            kinetics=kinetics,
+            nonlinearity=nonlinearity,
+            inertia=inertia,
+            clamp=clamp,
+        )
+
+    def rebuild(self, device: Device | None = None, n_modes: int | None = None) -> HubBeamModel:
+        """Re-derive the model with the same theory, kinetics and nonlinearity for another device or N.
+
+        Parameters
+        ----------
+        device : Device, optional
+            The new device (default this model's).
+        n_modes : int, optional
+            The new mode count (default this model's).
+
+        Returns
+        -------
+        HubBeamModel
+            The re-derived model.
+        """
+        return HubBeamModel.from_device(self.device if device is None else device,
+                                        self.n_modes if n_modes is None else n_modes, self.theory,
+                                        kinetics=self.kinetics, nonlinearity=self.nonlinearity,
+                                        clamp=self.clamp)
+
+    # ----------------------------------------------------------------------------------------
+    @property
+    def n_dof(self) -> int:
+        """Number of generalised coordinates N + 1."""
+        return self.n_modes + 1
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """Batch shape of the device(s): ``()`` for one model."""
+        return tuple(self.mass_matrix.shape[:-2])
+
+    @property
+    def K1(self) -> float:
+        """Linear stiffness K1 of eq. (4) [N/m] (N = 1 only)."""
+        self._require_one_mode("K1")
+        return scalar_or_array(self.stiffness[..., 0, 0])
+
+    @property
+    def K2(self) -> float:
+        """Cubic stiffness K2 of eq. (4) [N/m^3], sign convention ``K1 q - K2 q^3`` (N = 1 only).
+
+        Negative for a hardening beam (positive stretching energy).
+        """
+        self._require_one_mode("K2")
+        return scalar_or_array(-4.0 * self.quartic[..., 0, 0, 0, 0])
+
+    def _require_one_mode(self, what: str) -> None:
+        if self.n_modes != 1:
+            raise ParameterError(
+                f"{what} is defined for the one-mode model of eq. (4); this model has "
+                f"n_modes = {self.n_modes}. Use .stiffness and .quartic, or n_modes=1."
+            )
+
+    @cached_property
+    def cubic_coefficients(self) -> np.ndarray:
+        """``(N, N, N, N)`` tensor C = 4 Q: the cubic elastic force is ``C(q, q, q)`` [N/m^3]."""
+        return frozen(4.0 * self.quartic)
+
+    # Energies and forces ---------------------------------------------------------------------
+    def _split(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1] != self.n_dof:
+            raise ParameterError(
+                f"q has {q.shape[-1]} entries in its last axis but the model has "
+                f"n_dof = {self.n_dof} (N = {self.n_modes} modes plus the hub angle)."
+            )
+        return q[..., :-1]
+
+    def elastic_force(self, q: np.ndarray) -> np.ndarray:
+        """Generalised elastic force ``g(q) = dU/dq`` of eq. (4) [N, N m].
+
+        Parameters
+        ----------
+        q : array_like
+            ``(..., N+1)`` generalised coordinates [m, rad].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(..., N+1)``: ``K q_f + 4 Q(q_f, q_f, q_f)`` and 0 for the hub.
+        """
+        qf = self._split(q)
+        force = np.einsum("...rs,...s->...r", self.stiffness, qf) + np.einsum(
+            "...rstu,...s,...t,...u->...r", self.cubic_coefficients, qf, qf, qf
+        )
+        g = np.zeros(np.broadcast_shapes(np.shape(q), (*force.shape[:-1], self.n_dof)))
+        g[..., :-1] = force
+        return g
+
+    @filldoc
+    def potential_energy(self, q: np.ndarray) -> np.ndarray:
+        """Potential energy U of eq. (1) in modal coordinates [J].
+
+        {section_q_model}
+
+        Returns
+        -------
+        numpy.ndarray
+            ``1/2 q_f^T K q_f + Q q_f q_f q_f q_f``.
+        """
+        qf = self._split(q)
+        quad = 0.5 * np.einsum("...r,...rs,...s->...", qf, self.stiffness, qf)
+        quart = np.einsum("...rstu,...r,...s,...t,...u->...", self.quartic, qf, qf, qf, qf)
+        return quad + quart
+
+    @filldoc
+    def kinetic_energy(self, qdot: np.ndarray) -> np.ndarray:
+        """Kinetic energy T of eq. (2), ``1/2 qdot^T M qdot`` [J].
+
+        {section_qdot_model}
+
+        Returns
+        -------
+        numpy.ndarray
+            The kinetic energy.
+        """
+        qdot = np.asarray(qdot, dtype=float)
+        self._split(qdot)
+        return 0.5 * np.einsum("...i,...ij,...j->...", qdot, self.mass_matrix, qdot)
+
+    @filldoc
+    def tip_deflection(self, q: np.ndarray) -> np.ndarray:
+        """Tip deflection w(L) = sum_r phi_r(L) q_r relative to the hub frame [m] (eq. 3).
+
+        {section_q_model}
+
+        Returns
+        -------
+        numpy.ndarray
+            The tip deflection.
+        """
+        return self._split(q) @ self.tip
+
+    # Frequencies -----------------------------------------------------------------------------
+    @cached_property
+    def frequencies_locked(self) -> np.ndarray:
+        """Natural frequencies with the hub locked (clamped-free beam) [rad/s], ascending.
+
+        Eigenvalues of ``K v = omega^2 M_ff v`` (linearised eq. 4 with q_theta = 0).
+        For the classical theory they equal ``(beta_r L)^2 sqrt(EI / (rho A L^4))``.
+        Negative eigenvalues (an indefinite ``paper`` stiffness) appear as ``-sqrt(|lambda|)``.
+        """
+        lam = generalized_eigvalsh(self.stiffness, self.mass_matrix[..., :-1, :-1])
+        return frozen(np.sign(lam) * np.sqrt(np.abs(lam)))
+
+    @cached_property
+    def frequencies_free_hub(self) -> np.ndarray:
+        """Flexible natural frequencies with the hub free (inertia J_h, no torque) [rad/s].
+
+        The N nonzero eigenvalues of ``[[K, 0], [0, 0]] v = omega^2 M v``. With no
+        torque the hub row of eq. (4) gives ``qddot_theta = -M_theta,f qddot_f / M_theta,theta``;
+        eliminating it leaves ``K v = omega^2 (M_ff - M_f,theta M_theta,f / M_theta,theta) v``,
+        whose eigenvalues are exactly those N (the rigid-body mode omega = 0 is removed
+        by construction, not by picking the eigenvalue nearest 0). Rayleigh–Ritz bounds:
+        they converge from above to :func:`microbeam.model.modes.free_hub_betas` as N grows.
+        """
+        m = self.mass_matrix
+        m_cond = m[..., :-1, :-1] - m[..., :-1, -1:] * m[..., -1:, :-1] / m[..., -1:, -1:]
+        lam = generalized_eigvalsh(self.stiffness, 0.5 * (m_cond + np.swapaxes(m_cond, -1, -2)))
+        return frozen(np.sign(lam) * np.sqrt(np.abs(lam)))
+
+    @property
+    def omega1(self) -> float:
+        """First locked-hub natural frequency omega_1 [rad/s] (the time scale of the package)."""
+        return scalar_or_array(self.frequencies_locked[..., 0])
+
+    def frequencies_rotating(self, hub_rate: float) -> np.ndarray:
+        """In-plane bending frequencies of the beam on a hub driven at the constant rate Omega [rad/s].
+
+        Eigenvalues of ``K_eff(Omega) v = omega^2 M0 v`` with the stiffness of
+        :func:`microbeam.model.kinetics.stiffness_at_rate` (hub driven, so the hub angle is not a degree
+        of freedom); ascending, an unstable direction as ``-sqrt(|lambda|)``. For the ``paper``
+        kinetics they do not depend on Omega.
+
+        Parameters
+        ----------
+        hub_rate : float
+            Omega [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(..., N)`` frequencies [rad/s].
+        """
+        k = stiffness_at_rate(self.inertia, self.stiffness, float(hub_rate))
+        lam = generalized_eigvalsh(k, self.mass_matrix[..., :-1, :-1])
+        return frozen(np.sign(lam) * np.sqrt(np.abs(lam)))
+
+    def summary(self, hub_rate: float | None = None) -> dict:
+        """Plain-dict summary of the model (SI) used by the CLI's ``--json`` output.
+
+        Parameters
+        ----------
+        hub_rate : float, optional
+            A hub rate [rad/s]: adds ``frequencies_rotating_rad_s``.
+
+        Returns
+        -------
+        dict
+            Device, options, matrices and frequencies.
+        """
+        out = {
+            "device": self.device.to_dict(),
+            "theory": self.theory,
+            "n_modes": self.n_modes,
+            "mass_matrix": self.mass_matrix.tolist(),
+            "stiffness": self.stiffness.tolist(),
+            "cubic": self.cubic_coefficients.tolist(),
+            "quartic_energy": self.quartic.tolist(),
+            "frequencies_locked_rad_s": self.frequencies_locked.tolist(),
+            "frequencies_locked_hz": (self.frequencies_locked / (2 * math.pi)).tolist(),
+            "frequencies_free_hub_rad_s": self.frequencies_free_hub.tolist(),
+            "frequencies_free_hub_hz": (self.frequencies_free_hub / (2 * math.pi)).tolist(),
+            "kinetics": self.kinetics,
+            "nonlinearity": self.nonlinearity,
+            "clamp": self.clamp,
+        }
+        if hub_rate is not None:
+            out["hub_rate_rad_s"] = float(hub_rate)
+            out["frequencies_rotating_rad_s"] = self.frequencies_rotating(hub_rate).tolist()
+        if self.n_modes == 1:
+            out["K1"] = self.K1
+            out["K2"] = self.K2
+        return out

@@ -1,0 +1,270 @@
+"""TOML scenario files with quantities in units, parsed with pint.
+
+A scenario file describes the device (and, optionally, the model options)::
+
+    [device]
+    length = "500 um"
+    width = "30 um"
+    thickness = "3 um"
+    youngs_modulus = "107 GPa"
+    density = "2330 kg/m^3"
+    hub_inertia = "2.6e-5 kg*um^2"
+    length_scale = "0 um"
+    poisson_ratio = 0.27
+
+    [model]
+    modes = 1
+    theory = "paper"
+
+Keys left out keep the Table 1 values. Plain numbers are read as SI.
+Unknown keys, wrong dimensions ("500 kg" for a length), non-finite or
+out-of-range values and missing files raise :class:`ConfigError` or
+:class:`UnitError` naming the key, the value and the rule.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from microbeam.errors import ConfigError, ParameterError, UnitError
+from microbeam.model.basis import CLAMPS
+from microbeam.model.kinetics import KINETICS
+from microbeam.model.params import TABLE1, Device
+from microbeam.model.theories import NONLINEARITIES, THEORIES
+
+__all__ = ["Scenario", "load_config", "parse_quantity", "read_text_file", "scenario_from_dict"]
+
+
+@lru_cache(maxsize=1)
+def _registry():
+    import pint
+
+    return pint.UnitRegistry()
+
+
+def parse_quantity(text: str | float | int, unit: str, *, key: str = "value") -> float:
+    """Parse a quantity such as ``"500 um"`` and return its magnitude in ``unit`` (SI).
+
+    Parameters
+    ----------
+    text : str or float
+        The quantity, e.g. ``"107 GPa"``; a bare number is taken to be in ``unit``.
+    unit : str
+        Target unit (pint syntax), e.g. ``"m"`` or ``"kg*m^2"``.
+    key : str, optional
+        Name of the setting, used in error messages.
+
+    Returns
+    -------
+    float
+        The magnitude in ``unit``.
+
+    Raises
+    ------
+    UnitError
+        If the quantity cannot be parsed or has the wrong dimension.
+    """
+    if isinstance(text, bool):
+        raise UnitError(f"{key} = {text!r} is a boolean; give a quantity such as '1 {unit}'.")
+    if isinstance(text, int | float):
+        value = float(text)
+    elif isinstance(text, str):
+        ureg = _registry()
+        import pint
+
+        if "," in text:
+            # pint drops commas ("3,5 um" would silently read as 35 um): refuse them.
+            raise UnitError(
+                f"{key} = {text!r} contains a comma; write decimals with a point and no "
+                f"thousands separators, like '1.5 {unit}'."
+            )
+        try:
+            q = ureg.Quantity(text)
+        except Exception as exc:  # pint's parser also leaks AssertionError, TokenError, ...
+            raise UnitError(
+                f"{key} = {text!r} is not a quantity pint understands ({exc!r}); "
+                f"write it like '1.5 {unit}'."
+            ) from None
+        if isinstance(q, int | float):
+            value = float(q)
+        else:
+            try:
+                value = float(q.to(unit).magnitude)
+            except pint.errors.DimensionalityError:
+                raise UnitError(
+                    f"{key} = {text!r} has dimension {q.dimensionality} but {key} needs the "
+                    f"dimension of {unit!r} ({ureg.Quantity(1, unit).dimensionality}); "
+                    f"write it like '1.5 {unit}'."
+                ) from None
+    else:
+        raise UnitError(f"{key} = {text!r} must be a string with units or a number.")
+    if not math.isfinite(value):
+        raise UnitError(f"{key} = {text!r} is not finite; give a finite quantity.")
+    return value
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario file.
+
+    Attributes
+    ----------
+    device : Device
+        The device (SI).
+    modes : int or None
+        ``[model] modes`` if given.
+    theory : str or None
+        ``[model] theory`` if given.
+    source : str
+        Path of the file, or ``"<defaults>"``.
+    kinetics : str or None
+        ``[model] kinetics`` if given (``paper``, ``conventional``, ``full``).
+    nonlinearity : str or None
+        ``[model] nonlinearity`` if given (``stretching``, ``inextensible``, ``linear``).
+    clamp : str or None
+        ``[model] clamp`` if given (``natural``, ``kong``).
+    """
+
+    device: Device
+    modes: int | None = None
+    theory: str | None = None
+    source: str = "<defaults>"
+    kinetics: str | None = None
+    nonlinearity: str | None = None
+    clamp: str | None = None
+
+
+_DEVICE_UNITS = Device.units()
+_POSITIVE = {"length", "width", "thickness", "youngs_modulus", "density", "hub_inertia"}
+_SECTIONS = {"device", "model"}
+_MODEL_KEYS = {"modes", "theory", "kinetics", "nonlinearity", "clamp"}
+
+
+def load_config(path: str | Path | None) -> Scenario:
+    """Read a TOML scenario file (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path or None
+        File to read; ``None`` gives the Table 1 defaults.
+
+    Returns
+    -------
+    Scenario
+        The scenario.
+
+    Raises
+    ------
+    ConfigError
+        Missing or unreadable file, invalid TOML, unknown section or key.
+    UnitError
+        A quantity with the wrong dimension, non-finite or non-positive.
+    """
+    if path is None:
+        return Scenario(device=TABLE1)
+    text = read_text_file(path, "Config file", "check the path passed to --config")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"Config file {str(path)!r} is not valid TOML: {exc}.") from None
+    return scenario_from_dict(data, source=str(path))
+
+
+def read_text_file(path: str | Path, what: str, hint: str) -> str:
+    """Read a UTF-8 text file, or raise :class:`ConfigError` saying why it cannot be read.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for the message (e.g. ``"Config file"``).
+    hint : str
+        How to fix a missing file (e.g. ``"check the path passed to --config"``).
+
+    Returns
+    -------
+    str
+        The text.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{what} {str(p)!r} does not exist or is not a file; {hint}.")
+    try:
+        return p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{what} {str(p)!r} cannot be read ({exc}); check its permissions and "
+                          f"encoding.") from None
+
+
+def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scenario:
+    """Build a :class:`Scenario` from the parsed TOML tables (see :func:`load_config`).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML document.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    Scenario
+        The scenario.
+    """
+    unknown = sorted(set(data) - _SECTIONS)
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown section(s) {unknown}; valid sections are {sorted(_SECTIONS)}."
+        )
+    dev = data.get("device", {})
+    if not isinstance(dev, dict):
+        raise ConfigError(f"{source}: 'device' must be a table ([device]).")
+    values: dict[str, float] = {}
+    for key, raw in dev.items():
+        if key not in _DEVICE_UNITS:
+            raise ConfigError(
+                f"{source}: unknown key device.{key} = {raw!r}; valid keys are "
+                f"{', '.join(_DEVICE_UNITS)}."
+            )
+        value = parse_quantity(raw, _DEVICE_UNITS[key], key=f"device.{key}")
+        if key in _POSITIVE and value <= 0:
+            raise UnitError(f"{source}: device.{key} = {raw!r} must be positive.")
+        values[key] = value
+    try:
+        device = TABLE1.replace(**values)
+    except ParameterError as exc:
+        raise UnitError(f"{source}: {exc}") from None
+    model = data.get("model", {})
+    if not isinstance(model, dict):
+        raise ConfigError(f"{source}: 'model' must be a table ([model]).")
+    unknown = sorted(set(model) - _MODEL_KEYS)
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown key(s) {['model.' + k for k in unknown]}; valid keys are "
+            f"{sorted(_MODEL_KEYS)}."
+        )
+    modes = model.get("modes")
+    if modes is not None and (isinstance(modes, bool) or not isinstance(modes, int) or modes < 1):
+        raise ConfigError(f"{source}: model.modes = {modes!r} must be a positive integer.")
+    theory = model.get("theory")
+    if theory is not None and theory not in THEORIES:
+        raise ConfigError(
+            f"{source}: model.theory = {theory!r} is unknown; valid theories are "
+            f"{', '.join(THEORIES)}."
+        )
+    choices = {"kinetics": KINETICS, "nonlinearity": NONLINEARITIES, "clamp": CLAMPS}
+    for key, valid in choices.items():
+        value = model.get(key)
+        if value is not None and value not in valid:
+            raise ConfigError(
+                f"{source}: model.{key} = {value!r} is unknown; valid values are {', '.join(valid)}."
+            )
+    return Scenario(device=device, modes=modes, theory=theory, source=source,
+                    kinetics=model.get("kinetics"), nonlinearity=model.get("nonlinearity"),
+                    clamp=model.get("clamp"))

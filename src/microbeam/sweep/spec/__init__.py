@@ -1,0 +1,33 @@
+"""Sweep specifications: a TOML file describing many closed-loop trajectories.
+
+* :mod:`~microbeam.sweep.spec.reader` - the file format and :func:`load_spec`;
+* :mod:`~microbeam.sweep.spec.schema` - :class:`SweepSpec` and its canonical form;
+* :mod:`~microbeam.sweep.spec.dimension` - one dimension;
+* :mod:`~microbeam.sweep.spec.parse` - TOML to a spec; :mod:`~microbeam.sweep.spec.values` - value checks.
+"""
+
+from microbeam.sweep.spec.reader import (
+    DIMENSION_ORDER,
+    GAIN_NAMES,
+    INITIAL_NAMES,
+    SPEC_FORMAT,
+    Dimension,
+    SweepSpec,
+    load_spec,
+    spec_from_canonical,
+    spec_from_dict,
+    spec_from_toml,
+)
+
+__all__ = [
+    "DIMENSION_ORDER",
+    "GAIN_NAMES",
+    "INITIAL_NAMES",
+    "SPEC_FORMAT",
+    "Dimension",
+    "SweepSpec",
+    "load_spec",
+    "spec_from_canonical",
+    "spec_from_dict",
+    "spec_from_toml",
+]
