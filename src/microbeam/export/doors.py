@@ -1,6 +1,6 @@
 """Doors to other tools: python-control state-space objects and MATLAB ``.mat`` files.
 
-* :func:`plant_statespace` (:meth:`microbeam.model.plant.Plant.to_statespace`): the open-loop plant of
+* :func:`plant_statespace` (``statespace(plant)``): the open-loop plant of
   eq. (4) linearised about the set point q_f = 0,
 
       x' = A x + B tau,   x = (q_1..q_N, q_theta, qdot_1..qdot_N, qdot_theta),
@@ -10,7 +10,7 @@
   (eq. 3). ``A`` is the linearisation of the package's one closed-loop assembly
   (:func:`microbeam.closed_loop.linearize`) under a law that applies no torque, and
   ``B = (0, M^-1 W)``, ``W = (0, ..., 0, 1)`` (eq. 5).
-* :func:`closed_loop_statespace` (:meth:`microbeam.closed_loop.LinearClosedLoop.to_statespace`):
+* :func:`closed_loop_statespace` (``statespace(linear_closed_loop)``):
   the linearised closed loop ``x' = A_cl x + B tau_d`` with a disturbance torque tau_d [N m] added
   at the hub, and outputs the state, the tip deflection and the control torque
   ``tau = K x`` [N m]. ``K`` is exact: ``A_cl - A = B K`` (only the velocity rows differ, by

@@ -1,4 +1,4 @@
-"""The result of :func:`microbeam.control.tune` (frozen; ``to_dict`` is the JSON of ``microbeam tune``)."""
+"""The result of :func:`microbeam.control.tune.search.tune` (frozen; JSON of ``microbeam tune``)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ __all__ = ["TuneResult"]
 
 @dataclass(frozen=True, eq=False)
 class TuneResult(HtmlRepr):
-    """Result of :func:`tune` (frozen; :meth:`to_dict` is the JSON of ``microbeam tune --json``).
+    """Result of :func:`~microbeam.control.tune.search.tune` (frozen; :meth:`to_dict` is its JSON).
 
     Attributes
     ----------
