@@ -177,7 +177,7 @@ def run(args) -> dict:
     import numba
     from scipy.integrate import solve_ivp
 
-    from microbeam.integrate import integrate_batch, integrate_rk
+    from microbeam.integrate import SolverOptions, integrate_batch, integrate_rk
     from microbeam.integrate.fixed import integrate_fixed
     from microbeam.integrate.scalar import scalar_kernel, single_pack, variant
     from microbeam.simulate import simulate
@@ -201,7 +201,7 @@ def run(args) -> dict:
         return {"n": 1, "y": sol.y[:, -1], "ref": ref, "steps": sol.t.size - 1}
 
     def sim():
-        ds = simulate(plant, ctrl, x0, T_END * loop.scales.time, method=args.method)
+        ds = simulate(plant, ctrl, x0, T_END * loop.scales.time, options=SolverOptions(method=args.method))
         y = loop.scales.to_nondim(np.r_[ds.q_f.values[-1], ds.q_theta.values[-1], ds.qdot_f.values[-1],
                                         ds.qdot_theta.values[-1]])
         return {"n": 1, "y": y, "ref": ref, "steps": ds.attrs["n_accepted"]}

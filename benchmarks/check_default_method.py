@@ -44,6 +44,7 @@ def runs():
 
 
 def main(argv: list[str] | None = None) -> int:
+    from microbeam.integrate import SolverOptions
     from microbeam.simulate import simulate
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -54,9 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'run':16s} {'dopri5 err':>11s} {'dop853 err':>11s} {'|dopri5 - dop853|':>18s}")
     for name, plant, ctrl, x0, t_end in cases:
         kw = {"n_save": s.n_save}
-        ds = {m: simulate(plant, ctrl, x0, t_end, method=m, rtol=s.rtol, atol=s.atol, **kw)
+        ds = {m: simulate(plant, ctrl, x0, t_end, options=s.options.replace(method=m), **kw)
               for m in ("dopri5", "dop853")}
-        ref = simulate(plant, ctrl, x0, t_end, method="scipy-DOP853", rtol=1e-13, atol=1e-15, **kw)
+        exact = SolverOptions(method="scipy-DOP853", rtol=1e-13, atol=1e-15)
+        ref = simulate(plant, ctrl, x0, t_end, options=exact, **kw)
 
         def err(a, b, ref=ref):
             return max(float(np.max(np.abs(a[v].values - b[v].values)) / np.max(np.abs(ref[v].values)))

@@ -5,7 +5,8 @@ of the package does); Jupyter then shows the object as a table instead of its ``
 The one renderer, :func:`to_html`, flattens ``to_dict()`` into rows of *quantity, value,
 unit, meaning*:
 
-* the unit and meaning of a key come from :data:`KEY_INFO` (the gains of eqs. 10, 14, 20, the
+* the unit and meaning of a key come from the result's field metadata
+  (:meth:`microbeam.record.Record.field_info`), else from :data:`KEY_INFO` (the gains of eqs. 10, 14, 20, the
   quantities of eqs. 21-34), else from its suffix (``_m`` metres, ``_s`` seconds, ``_rad_s``
   rad/s; :data:`SUFFIX_UNITS`);
 * a list of records with the same keys (the conditions of eqs. 22-26) becomes its own table,
@@ -204,14 +205,16 @@ def _records_table(records: list[dict]) -> str:
     return f'<table style="{_STYLE_TABLE}"><tr>{head}</tr>{body}</table>'
 
 
-def _rows(data: dict, prefix: str = "", unit: str = "") -> list[tuple[str, str, str, str]]:
+def _rows(data: dict, prefix: str = "", unit: str = "",
+          declared: dict[str, tuple[str, str]] | None = None) -> list[tuple[str, str, str, str]]:
     """``(quantity, value html, unit, meaning)`` rows of a nested dict (a leaf without a unit of its
-    own takes its parent's, e.g. the quantiles of a quantity)."""
+    own takes its parent's, e.g. the quantiles of a quantity); ``declared`` units and meanings (of the
+    top-level keys, from a record's field metadata) come first."""
     rows = []
     for key, value in data.items():
         name = f"{prefix}{key}"
-        info = KEY_INFO.get(str(key), ("", ""))
-        own = key_unit(str(key)) or unit
+        info = (declared or {}).get(str(key)) or KEY_INFO.get(str(key), ("", ""))
+        own = (info[0] if declared and str(key) in declared else key_unit(str(key))) or unit
         if isinstance(value, dict) and set(value) != {"real", "imag"} and value:
             rows.append((name, "", "", info[1]))
             rows += _rows(value, prefix=f"{name}.", unit=own)
@@ -247,6 +250,7 @@ def to_html(obj: Any, *, title: str | None = None) -> str:
         A self-contained HTML fragment (inline styles only).
     """
     data = obj.to_dict()
+    declared = obj.field_info() if callable(getattr(obj, "field_info", None)) else None
     if title is None:
         doc = _ROLE.sub(r"\1", (type(obj).__doc__ or "").strip()).replace("``", "").splitlines()
         title = type(obj).__name__ + (f": {doc[0].rstrip('.')}" if doc else "")
@@ -255,7 +259,7 @@ def to_html(obj: Any, *, title: str | None = None) -> str:
         "<tr>" + f'<td style="{_STYLE_CELL}"><code>{html.escape(q)}</code></td>'
         f'<td style="{_STYLE_CELL}">{v}</td><td style="{_STYLE_CELL}">{html.escape(u)}</td>'
         f'<td style="{_STYLE_CELL}">{html.escape(m)}</td></tr>'
-        for q, v, u, m in _rows(data)
+        for q, v, u, m in _rows(data, declared=declared)
     )
     caption = (f'<caption style="text-align:left;font-weight:bold">{html.escape(title)}{_headline(data)}'
                "</caption>")

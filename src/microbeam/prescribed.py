@@ -187,12 +187,12 @@ def simulate_prescribed(
     terms = model.inertia
     kinetic = kinetic_energy_at(terms, q, qd) if terms is not None else model.kinetic_energy(qd)
     energy = kinetic + model.potential_energy(q)
-    status = run.status.outcome
+    status = run.status
     message = f"{run.message} (times nondimensional: 1 unit = {float(sc.time):.6g} s)"
     length = float(model.device.length)
     if np.any(np.abs(tip) > length):
         first = int(np.argmax(np.abs(tip) > length))
-        status = Status.DIVERGED.outcome
+        status = Status.DIVERGED
         message = (f"|tip deflection| exceeded the beam length L = {length:g} m at t = "
                    f"{t_nd[first] * sc.time:.6g} s: the model no longer describes the beam.")
         k = first + 1
@@ -220,7 +220,7 @@ def simulate_prescribed(
         "time_scale_s": float(sc.time),
         "t_end_s": float(t_end),
         "t_final_s": float(time[-1]) if time.size else 0.0,
-        "status": status,
+        "status": status.outcome,
         "message": message,
         "n_accepted": run.n_accepted,
         "tip_deflection_min_m": float(tip.min()) if tip.size else float("nan"),

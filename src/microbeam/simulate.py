@@ -78,12 +78,7 @@ def simulate(
     t_end: float,
     *,
     options: SolverOptions | None = None,
-    method: str | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
     n_save: int = 2001,
-    bound: float | None = None,
-    max_steps: int | None = None,
 ) -> xr.Dataset:
     """Simulate the nonlinear closed loop of ``plant`` under ``controller``.
 
@@ -101,9 +96,8 @@ def simulate(
     options : SolverOptions, optional
         Method, tolerances (nondimensional units of :class:`~microbeam.scaling.Scales`),
         step budget and divergence bound (status ``"diverged"``); default
-        :data:`~microbeam.integrate.DEFAULT_OPTIONS`.
-    method, rtol, atol, bound, max_steps : optional
-        Overrides of ``options`` (:class:`~microbeam.integrate.SolverOptions`).
+        :data:`~microbeam.integrate.DEFAULT_OPTIONS`. Change one option with
+        ``options=SolverOptions(rtol=1e-10)`` or ``DEFAULT_OPTIONS.replace(method="dopri5")``.
     n_save : int
         Number of equally spaced output times in [0, t_end].
 
@@ -123,8 +117,7 @@ def simulate(
     p = as_plant(plant)
     model = p.model
     n = model.n_dof
-    opts = SolverOptions.resolve(options, method=method, rtol=rtol, atol=atol, bound=bound,
-                                 max_steps=max_steps)
+    opts = SolverOptions.resolve(options)
     x0 = _validate(x0, 2 * n, float(t_end), n_save)
     law = controller.feedback_law(p.n_modes)
     loop = nondim_system(p, law)
@@ -189,41 +182,4 @@ def simulate(
     coords = {"time": ("time", time, {"units": "s", "long_name": "time"}),
               "mode": ("mode", np.arange(1, p.n_modes + 1),
                        {"units": "1", "long_name": "mode number r of the assumed modes (eq. 3)"})}
-    return dataset(data, coords, attrs)
-
-
-def dataset(data: dict, coords: dict, attrs: dict) -> xr.Dataset:
-    """``xarray.Dataset(data, coords=coords, attrs=attrs)`` built directly (a quarter of the time).
-
-    Every variable is given as ``(dims, values, attrs)`` with dimensions among the 1-D
-    ``coords`` (each its own index), so nothing needs aligning or merging: the variables and
-    indexes are built and handed to xarray's internal constructor. Should that constructor
-    change, the public one is used (``tests/integrate/test_simulate.py`` checks both agree).
-
-    Parameters
-    ----------
-    data : dict
-        Name -> ``(dims, values, attrs)`` of the data variables.
-    coords : dict
-        Name -> ``(name, values, attrs)`` of the 1-D dimension coordinates.
-    attrs : dict
-        Dataset attributes.
-
-    Returns
-    -------
-    xarray.Dataset
-        The dataset.
-    """
-    try:
-        import pandas as pd
-        from xarray.indexes import PandasIndex
-
-        variables = {k: xr.Variable(d, v, a) for k, (d, v, a) in data.items()}
-        indexes = {}
-        for k, (d, v, a) in coords.items():
-            variables[k] = xr.IndexVariable(d, v, a)
-            indexes[k] = PandasIndex(pd.Index(v, name=k), k)
-        dims = {k: len(v) for k, (_, v, _) in coords.items()}
-        return xr.Dataset._construct_direct(variables, set(coords), dims, attrs, indexes)
-    except (AttributeError, ImportError, TypeError):  # pragma: no cover - another xarray
-        return xr.Dataset(data, coords=coords, attrs=attrs)
+    return xr.Dataset(data, coords=coords, attrs=attrs)  # public constructor only (no xarray internals)

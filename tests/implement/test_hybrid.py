@@ -9,6 +9,8 @@ import pytest
 
 from microbeam.errors import ParameterError
 from microbeam.implement import DEFAULT_NOISE, Implementation, NoiseSpec, digital_loop, simulate_hybrid
+from microbeam.integrate import Status
+from microbeam.integrate.options import SolverOptions
 from microbeam.simulate import initial_state, simulate
 
 
@@ -16,7 +18,7 @@ def test_tends_to_the_continuous_simulation_first_order_in_the_period(model, ctr
     """No delay, no noise: the hold acts like a delay T/2, so the error halves when f_s doubles."""
     x0 = initial_state(model, q_f=1e-7)
     t_end = 1e-3
-    ref = simulate(model, ctrl, x0, t_end, n_save=201, rtol=1e-11, atol=1e-13)
+    ref = simulate(model, ctrl, x0, t_end, n_save=201, options=SolverOptions(rtol=1e-11, atol=1e-13))
     errors, tau_errors = [], []
     tau_ref = ref.tau.values[:-1]
     for fs in (1e7, 2e7):
@@ -75,7 +77,8 @@ def test_an_unstable_rate_grows_to_a_limit_cycle_or_the_bound(model, ctrl):
     """At 100 kHz rho = 1.07: the deflection grows until the cubic stiffening bounds it near 1.5 h."""
     x0 = initial_state(model, q_f=1e-7)
     res = simulate_hybrid(model, ctrl, Implementation(1e5), x0, 5e-3, bound=1.0)
-    assert res.status == "diverged" and "unstable" in res.dataset.attrs["message"]
+    assert res.status is Status.DIVERGED and res.to_dict()["status"] == "diverged"
+    assert "unstable" in res.dataset.attrs["message"]
     assert res.dataset.time.values[-1] < 5e-3
     free = simulate_hybrid(model, ctrl, Implementation(1e5), x0, 1e-2).dataset
     assert free.attrs["status"] == "success" and 1.0 < np.abs(free.q_f.values).max() / 3e-6 < 2.0

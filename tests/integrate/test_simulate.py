@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 
@@ -14,10 +15,10 @@ import microbeam
 from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian, design_lqr, design_pd
 from microbeam.errors import ParameterError
-from microbeam.integrate.options import DEFAULT_METHOD
+from microbeam.integrate.options import DEFAULT_METHOD, DEFAULT_OPTIONS, SolverOptions
 from microbeam.model.plant import Plant
 from microbeam.scaling import Scales
-from microbeam.simulate import METHODS, dataset, initial_state, simulate
+from microbeam.simulate import METHODS, initial_state, simulate
 
 
 def state(ds: xr.Dataset) -> np.ndarray:
@@ -30,7 +31,7 @@ def state(ds: xr.Dataset) -> np.ndarray:
 @pytest.fixture(scope="module")
 def damped_run(plant, ctrl) -> xr.Dataset:
     x0 = initial_state(plant, q_f=1e-7, q_theta=2e-3)
-    return simulate(plant, ctrl, x0, 2e-3, rtol=1e-10, atol=1e-12, n_save=2001)
+    return simulate(plant, ctrl, x0, 2e-3, options=SolverOptions(rtol=1e-10, atol=1e-12), n_save=2001)
 
 
 # ----------------------------------------------------------------------------------------
@@ -46,25 +47,26 @@ def test_method_registry():
 def test_compiled_engine_matches_scipy_dop853_on_nonlinear_loop(plant, scales, ctrl):
     # q_f0 = 5e-7 m: K2 q^2 / K1 ~ 0.4, well into the nonlinear (hardening) regime
     x0 = initial_state(plant, q_f=5e-7, q_theta=1e-3)
-    kw = {"rtol": 1e-11, "atol": 1e-13, "n_save": 201}
-    a = simulate(plant, ctrl, x0, 1e-3, method="dopri5", **kw)
-    b = simulate(plant, ctrl, x0, 1e-3, method="scipy-DOP853", **kw)
+    tight = SolverOptions(rtol=1e-11, atol=1e-13)
+    kw = {"n_save": 201}
+    a = simulate(plant, ctrl, x0, 1e-3, options=tight.replace(method="dopri5"), **kw)
+    b = simulate(plant, ctrl, x0, 1e-3, options=tight.replace(method="scipy-DOP853"), **kw)
     assert a.attrs["status"] == b.attrs["status"] == "success"
     np.testing.assert_array_equal(a.time.values, b.time.values)
     err = np.abs(state(a) - state(b)) / scales.state
     assert err.max() < 1e-8
     assert a.attrs["solver"] == "dopri5" and b.attrs["solver"] == "scipy-DOP853"
     # the run is really nonlinear: a tiny-amplitude run scaled up differs at this level
-    lin = simulate(plant, ctrl, x0 * 1e-4, 1e-3, method="dopri5", **kw)
+    lin = simulate(plant, ctrl, x0 * 1e-4, 1e-3, options=tight.replace(method="dopri5"), **kw)
     assert np.abs(state(lin) * 1e4 - state(a)).max() / scales.state[0] > 1e-3
 
 
 def test_multi_mode_plant_engines_agree(ctrl):
     plant = Plant.from_device(n_modes=3).perturbed("length", -0.05)
     x0 = initial_state(plant, q_f=2e-7)
-    kw = {"rtol": 1e-11, "atol": 1e-13, "n_save": 51}
-    a = simulate(plant, ctrl, x0, 2e-4, **kw)
-    b = simulate(plant, ctrl, x0, 2e-4, method="scipy-DOP853", **kw)
+    tight = SolverOptions(rtol=1e-11, atol=1e-13)
+    a = simulate(plant, ctrl, x0, 2e-4, options=tight, n_save=51)
+    b = simulate(plant, ctrl, x0, 2e-4, options=tight.replace(method="scipy-DOP853"), n_save=51)
     sc = Scales.from_model(plant.model)
     assert np.abs(state(a) - state(b)).max(axis=0) @ (1 / sc.state) < 1e-7
     assert a.q_f.dims == ("time", "mode")
@@ -75,7 +77,7 @@ def test_tiny_amplitude_matches_matrix_exponential(plant, scales, ctrl):
     """q_f0 = 1e-11 m: the cubic terms are ~1e-10 of the linear ones, so x(t) = expm(A t) x0."""
     x0 = initial_state(plant, q_f=1e-11, q_theta=-2e-9)
     x0[2] = 0.3 * 1e-11 / scales.time
-    ds = simulate(plant, ctrl, x0, 2e-4, rtol=1e-12, atol=1e-20, n_save=11)
+    ds = simulate(plant, ctrl, x0, 2e-4, options=SolverOptions(rtol=1e-12, atol=1e-20), n_save=11)
     a = linearize(plant, ctrl).state_matrix_nondim
     y0 = x0 / scales.state
     y = state(ds) / scales.state
@@ -92,7 +94,8 @@ def test_tiny_amplitude_matches_matrix_exponential(plant, scales, ctrl):
 def test_undamped_shaped_energy_is_conserved_over_100_periods(model, plant):
     undamped = design_controlled_lagrangian(model, DEFAULT_GAINS.replace(omegabar=0.0))
     x0 = initial_state(plant, q_f=1e-7)
-    ds = simulate(plant, undamped, x0, 100 * 2 * math.pi / model.omega1, rtol=1e-12, atol=1e-14, n_save=2001)
+    ds = simulate(plant, undamped, x0, 100 * 2 * math.pi / model.omega1,
+                  options=SolverOptions(rtol=1e-12, atol=1e-14), n_save=2001)
     assert ds.attrs["status"] == "success"
     e = ds.energy.values
     assert e[0] > 0
@@ -191,15 +194,12 @@ def test_dataset_variables_units_and_attrs(damped_run, model):
     assert a["n_accepted"] > 0 and a["n_fev"] > a["n_accepted"]
 
 
-def test_dataset_is_the_one_xarray_builds(damped_run):
-    """simulate's direct construction of the Dataset equals xarray's public constructor."""
+def test_dataset_is_indexed_by_time_and_mode(damped_run):
+    """simulate builds its Dataset with xarray's public constructor: both dimensions are indexes."""
     ds = damped_run
-    data = {k: (v.dims, v.values, v.attrs) for k, v in ds.data_vars.items()}
-    coords = {k: (k, ds[k].values, ds[k].attrs) for k in ("time", "mode")}
-    fast = dataset(data, coords, dict(ds.attrs))
-    xr.testing.assert_identical(fast, xr.Dataset(data, coords=coords, attrs=dict(ds.attrs)))
-    assert list(fast.indexes) == ["time", "mode"]
-    assert fast.sel(time=ds.time.values[3]).q_theta.item() == ds.q_theta.values[3]
+    assert list(ds.indexes) == ["time", "mode"]
+    assert ds.sel(time=ds.time.values[3]).q_theta.item() == ds.q_theta.values[3]
+    assert ds.sel(mode=1).q_f.shape == ds.time.shape
 
 
 def test_dataset_netcdf_round_trip(damped_run, tmp_path):
@@ -233,7 +233,8 @@ def test_baseline_controllers_simulate(kind, model):
 
 def test_pd_energy_never_increases_on_its_design_plant(model, plant):
     pd = design_pd(model, 1.0, 0.2)
-    ds = simulate(plant, pd, initial_state(plant, q_f=3e-7), 1e-3, rtol=1e-10, atol=1e-12, n_save=1001)
+    ds = simulate(plant, pd, initial_state(plant, q_f=3e-7), 1e-3,
+                  options=SolverOptions(rtol=1e-10, atol=1e-12), n_save=1001)
     e = ds.energy.values
     assert np.max(np.diff(e)) <= 1e-9 * e[0]
     assert e[-1] < e[0]
@@ -248,7 +249,8 @@ def test_pd_energy_never_increases_on_its_design_plant(model, plant):
 def test_diverging_run_keeps_finite_data(method, plant, scales, ctrl):
     plant = plant.perturbed("length", -0.3)
     assert linearize(plant, ctrl).max_real > 0
-    ds = simulate(plant, ctrl, initial_state(plant), 1e-2, method=method, n_save=501, bound=10.0)
+    ds = simulate(plant, ctrl, initial_state(plant), 1e-2, options=SolverOptions(method=method, bound=10.0),
+                  n_save=501)
     assert ds.attrs["status"] == "diverged"
     assert "diverged" in ds.attrs["message"]
     assert 0 < ds.sizes["time"] < 501
@@ -285,32 +287,34 @@ def test_simulate_refuses_bad_inputs(kwargs, match, plant, ctrl):
     args = {"x0": initial_state(plant), "t_end": 1e-4}
     args.update(kwargs)
     x0, t_end = args.pop("x0"), args.pop("t_end")
+    solver = {k: args.pop(k) for k in ("rtol", "atol") if k in args}
     with pytest.raises(ParameterError, match=match):
-        simulate(plant, ctrl, x0, t_end, **args)
+        simulate(plant, ctrl, x0, t_end, options=SolverOptions(**solver) if solver else None, **args)
 
 
 def test_bound_is_validated_for_the_compiled_engine(plant, ctrl):
     with pytest.raises(ParameterError, match=r"bound = -1\.0 must be > 0"):
-        simulate(plant, ctrl, initial_state(plant), 1e-4, bound=-1.0)
+        simulate(plant, ctrl, initial_state(plant), 1e-4, options=DEFAULT_OPTIONS.replace(bound=-1.0))
 
 
 def test_bound_is_validated_for_scipy_methods(plant, ctrl):
     with pytest.raises(ParameterError, match="bound"):
-        simulate(plant, ctrl, initial_state(plant), 1e-4, method="scipy-DOP853", bound=-1.0)
+        simulate(plant, ctrl, initial_state(plant), 1e-4,
+                 options=SolverOptions(method="scipy-DOP853", bound=-1.0))
 
 
 def test_scipy_reports_divergence_like_dopri5_when_state_exceeds_bound(plant, ctrl):
     x0 = initial_state(plant, q_f=1e-7)  # 0.033 in units of h
-    kw = {"n_save": 11, "bound": 1e-3}
-    a = simulate(plant, ctrl, x0, 1e-4, **kw)
-    b = simulate(plant, ctrl, x0, 1e-4, method="scipy-DOP853", **kw)
+    loose = SolverOptions(bound=1e-3)
+    a = simulate(plant, ctrl, x0, 1e-4, options=loose, n_save=11)
+    b = simulate(plant, ctrl, x0, 1e-4, options=loose.replace(method="scipy-DOP853"), n_save=11)
     assert a.attrs["status"] == "diverged"
     assert b.attrs["status"] == "diverged"
 
 
 def test_unknown_method_lists_valid_ones(plant, ctrl):
     with pytest.raises(ParameterError, match="Unknown method 'euler'") as info:
-        simulate(plant, ctrl, initial_state(plant), 1e-4, method="euler")
+        simulate(plant, ctrl, initial_state(plant), 1e-4, options=SolverOptions(method="euler"))
     for name in METHODS:
         assert name in str(info.value)
 
@@ -320,3 +324,12 @@ def test_initial_state(model):
     x0 = initial_state(plant, q_f=2e-7, q_theta=0.1)
     np.testing.assert_array_equal(x0, [2e-7, 0, 0, 0.1, 0, 0, 0, 0])
     np.testing.assert_array_equal(initial_state(model), [1e-7, 0, 0, 0])
+
+
+def test_simulate_takes_the_options_object_only(plant, ctrl):
+    """No loose solver keywords beside ``options`` (issue 19): one way to say how to integrate."""
+    assert not {"method", "rtol", "atol", "bound", "max_steps"} & set(inspect.signature(simulate).parameters)
+    with pytest.raises(TypeError, match="rtol"):
+        simulate(plant, ctrl, initial_state(plant), 1e-4, rtol=1e-6)
+    with pytest.raises(ParameterError, match="options must be a SolverOptions"):
+        simulate(plant, ctrl, initial_state(plant), 1e-4, options={"rtol": 1e-6})

@@ -10,6 +10,7 @@ import pytest
 from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, Gains, design_controlled_lagrangian, design_pd
 from microbeam.errors import ParameterError
+from microbeam.integrate.options import SolverOptions
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import PARAMETER_NAMES, TABLE1
 from microbeam.robustness import (
@@ -276,7 +277,8 @@ def test_paper_condition_only_sees_the_stiffness_change(model, ctrl):
 # ------------------------------------------------------------------------------------------------
 def _envelope_ratio(model, ctrl, delta: float) -> float:
     plant = perturbed_plant(model, "length", delta)
-    ds = simulate(plant, ctrl, initial_state(plant), 15e-3, method="dopri5", n_save=3001)
+    ds = simulate(plant, ctrl, initial_state(plant), 15e-3,
+                  options=SolverOptions(method="dopri5"), n_save=3001)
     assert ds.attrs["status"] == "success"
     q = np.abs(ds["q_f"].values[:, 0])
     k = q.size // 10

@@ -12,6 +12,7 @@ from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
 from microbeam.errors import ParameterError
 from microbeam.figures import plot_robustness, plot_stability_map
+from microbeam.integrate import Status
 from microbeam.model.params import PARAMETER_NAMES
 from microbeam.model.plant import Plant
 from microbeam.robustness import (
@@ -321,7 +322,7 @@ def test_spillover_worst_case_simulation(model, ctrl):
                   t_end=1e-3, n_save=501)
     assert r.worst_n_modes == 2
     resp = r.response
-    assert resp.status == "success" and resp.n_modes == 2
+    assert resp.status is Status.SUCCESS and resp.status.success and resp.n_modes == 2
     assert resp.dataset.sizes["mode"] == 2
     assert resp.decay_ratio < 0.5 and resp.energy_ratio < 1.0
     assert resp.peak_q_f_m[0] == pytest.approx(1e-7) and len(resp.q_f_envelope_last_m) == 2

@@ -66,7 +66,7 @@ def test_a_disagreement_is_reported(model, ctrl, mc):
     idx = np.flatnonzero(mc.stable)[:5]
     chk = confirm_nonlinear(nominal, ctrl, mc.names, mc.samples, mc.max_real, idx, periods=5, q_f0=6e-5)
     assert chk.linear_stable.all() and not chk.nonlinear_stable.any()
-    assert set(chk.status) == {"diverged"}
+    assert all(s.diverged for s in chk.status) and chk.to_dict()["disagreements"][0]["status"] == "diverged"
     d = chk.to_dict()
     assert d["n_disagree"] == 5 and [x["sample"] for x in d["disagreements"]] == idx.tolist()
 

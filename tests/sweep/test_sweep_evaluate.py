@@ -10,6 +10,7 @@ from microbeam.closed_loop import nondim_system
 from microbeam.control import Gains, check_gains, design_controlled_lagrangian
 from microbeam.feedback import embed_coordinates
 from microbeam.integrate import Status
+from microbeam.integrate.options import SolverOptions
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.simulate import initial_state, simulate
@@ -157,8 +158,8 @@ q_theta0 = { min = -1e-4, max = 1e-4 }
         plant, dm, gains = library_sample(spec, inp, i)
         ctrl = design_controlled_lagrangian(dm, gains)
         x0 = initial_state(plant, q_f=inp["q_f0"][i], q_theta=inp["q_theta0"][i])
-        ds = simulate(plant, ctrl, x0, spec.t_end, method=spec.method, rtol=spec.rtol, atol=spec.atol,
-                      n_save=6)
+        opts = SolverOptions(method=spec.method, rtol=spec.rtol, atol=spec.atol)
+        ds = simulate(plant, ctrl, x0, spec.t_end, options=opts, n_save=6)
         x = np.concatenate(
             [ds.q_f.values, ds.q_theta.values[:, None], ds.qdot_f.values, ds.qdot_theta.values[:, None]],
             axis=1,
@@ -176,8 +177,7 @@ q_theta0 = { min = -1e-4, max = 1e-4 }
         assert out["q_f_final"][i] == pytest.approx(abs(ds.q_f.values[-1, 0]), rel=1e-6)
         assert out["tip_final"][i] == pytest.approx(abs(ds.tip_deflection.values[-1]), rel=1e-6)
         # peaks over the accepted steps bound the peaks of a dense resampling from below
-        dense = simulate(plant, ctrl, x0, spec.t_end, method=spec.method, rtol=spec.rtol, atol=spec.atol,
-                         n_save=4001)
+        dense = simulate(plant, ctrl, x0, spec.t_end, options=opts, n_save=4001)
         assert out["q_f_peak"][i] == pytest.approx(np.abs(dense.q_f.values[:, 0]).max(), rel=2e-3)
         assert out["tau_peak"][i] == pytest.approx(np.abs(dense.tau.values).max(), rel=2e-3)
         assert out["tip_peak"][i] == pytest.approx(np.abs(dense.tip_deflection.values).max(), rel=2e-3)

@@ -23,6 +23,7 @@ from microbeam.control.nmode.conditions import nmode_shaped_hessian
 from microbeam.control.nmode.gainset import coupling_constants
 from microbeam.errors import GainConditionError, ParameterError
 from microbeam.feedback import FeedbackLaw
+from microbeam.integrate.options import SolverOptions
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.scaling import Scales
@@ -193,7 +194,7 @@ def test_energy_rate_along_the_nonlinear_flow():
     ctrl = design_nmode_controlled_lagrangian(model, NModeGains(1.0, 2.1, 7.6, 2.0, 20.0))
     x0 = initial_state(plant, q_f=3e-6)  # q_1(0) = h: the quartic coupling matters
     x0[1] = -1e-6
-    ds = simulate(plant, ctrl, x0, t_end=4e-4, rtol=1e-11, atol=1e-13, n_save=8001)
+    ds = simulate(plant, ctrl, x0, t_end=4e-4, options=SolverOptions(rtol=1e-11, atol=1e-13), n_save=8001)
     assert ds.attrs["status"] == "success"
     v = np.column_stack([ds.qdot_f.values, ds.qdot_theta.values])
     sdot = v[:, -1] - ctrl.shaping.eta * v[:, :-1] @ coupling_constants(model).m
@@ -217,7 +218,7 @@ def test_shaped_energy_is_conserved_without_damping_and_the_cubic_feedback_matte
     plant = Plant.from_model(model)
     ctrl = design_nmode_controlled_lagrangian(model, NModeGains(1.0, 2.1, 7.6, 2.0, 0.0))
     x0 = initial_state(plant, q_f=3e-6)
-    ds = simulate(plant, ctrl, x0, t_end=3e-4, rtol=1e-11, atol=1e-13)
+    ds = simulate(plant, ctrl, x0, t_end=3e-4, options=SolverOptions(rtol=1e-11, atol=1e-13))
     e = ds.energy.values
     assert np.max(np.abs(e - e[0])) < 1e-8 * e[0]
 
@@ -226,7 +227,7 @@ def test_shaped_energy_is_conserved_without_damping_and_the_cubic_feedback_matte
             return dataclasses.replace(super().feedback_law(n_plant_modes), kcubic=None)
 
     cut = WithoutCubic(model=model, gains=ctrl.gains, gains_si=ctrl.gains_si)
-    e2 = simulate(plant, cut, x0, t_end=3e-4, rtol=1e-11, atol=1e-13).energy.values
+    e2 = simulate(plant, cut, x0, t_end=3e-4, options=SolverOptions(rtol=1e-11, atol=1e-13)).energy.values
     assert np.max(np.abs(e2 - e2[0])) > 1e-3 * e2[0]  # the root moment's cubic part is needed
 
 

@@ -265,7 +265,7 @@ def _single(plant, ctrl, impl, q_f0, t_end, monte_carlo, out, plot, as_json) -> 
         for k in keys:
             if k in summary:
                 say(f"{k:>22}: {summary[k]}")
-    if summary["status"] != "success":
+    if not rep.hybrid.status.success:
         raise CliExitError(4, f"the hybrid run ended with status {summary['status']}: {summary['message']}")
 
 

@@ -330,7 +330,7 @@ def spillover_cmd(
     say(f"Worst case (smallest margin): N = {res.worst_n_modes}")
     if res.response is not None:
         r = res.response
-        say(f"Nonlinear response, N = {r.n_modes}, {r.t_end_s:g} s: status {r.status}; "
+        say(f"Nonlinear response, N = {r.n_modes}, {r.t_end_s:g} s: status {r.status.outcome}; "
             f"tip envelope {r.tip_envelope_first_m:.3g} m (first tenth) -> "
             f"{r.tip_envelope_last_m:.3g} m (last tenth), ratio {r.decay_ratio:.3g}; "
             f"peak |tau| {r.peak_tau_N_m:.3g} N m; energy ratio {r.energy_ratio:.3g}", soft_wrap=True)

@@ -139,10 +139,11 @@ def _diverged_message(ds, plant, ctrl, q_f0: float) -> str | None:
     linearised loop is stable: then the initial state is too large for the bound.
     """
     from microbeam.closed_loop import linearize
+    from microbeam.integrate.status import Status
 
     scale = ds.attrs["time_scale_s"]
     s_stop = ds.attrs["t_stop_s"] / scale
-    if ds.attrs["status"] != "diverged" or s_stop >= 2 * math.pi:
+    if not Status.of(ds).diverged or s_stop >= 2 * math.pi:
         return None
     max_real = float(linearize(plant, ctrl).max_real)
     if max_real >= 0:
@@ -195,7 +196,7 @@ def simulate_cmd(
     kdbar = kd/(m22 omega_1) (the CL law with abar = (1, 1, 1) is this PD).
     """
     from microbeam.control import design_controlled_lagrangian, design_lqr, design_pd
-    from microbeam.integrate import SolverOptions
+    from microbeam.integrate import SolverOptions, Status
     from microbeam.model.modes import check_n_modes
     from microbeam.model.plant import Plant
     from microbeam.model.scenario import load_config
@@ -261,7 +262,7 @@ def simulate_cmd(
         **written,
     }
     print_summary(summary, as_json)
-    if ds.attrs["status"] != "success":
+    if not Status.of(ds).success:
         raise CliExitError(4, f"simulation ended with status {ds.attrs['status']}: {ds.attrs['message']} "
                               f"(flags: --t-end, --max-steps, --rtol, --bound)")
 

@@ -80,7 +80,7 @@ def spinup_cmd(
     Example (Kane, Ryan & Banerjee's beam in a scenario file): microbeam spinup --config krb.toml
     --omega-s 10 --t-ramp 15 --t-end 20 --modes 5.
     """
-    from microbeam.integrate import SolverOptions
+    from microbeam.integrate import SolverOptions, Status
     from microbeam.model.kinetics import check_kinetics
     from microbeam.model.modes import check_n_modes
     from microbeam.model.plant import Plant
@@ -144,5 +144,5 @@ def spinup_cmd(
         **written,
     }
     print_summary(summary, as_json, width=22, skip=("motion",))
-    if a["status"] != "success":
+    if not Status.of(ds).success:
         raise CliExitError(4, f"spin-up ended with status {a['status']}: {a['message']}")

@@ -15,6 +15,7 @@ import numpy as np
 import xarray as xr
 
 from microbeam.figures.responses import si_prefix
+from microbeam.integrate.status import Status
 
 __all__ = ["plot_prescribed"]
 
@@ -27,8 +28,9 @@ def _label(ds: xr.Dataset) -> str:
     text = " x ".join(p for p in parts if p) or "plant"
     if n:
         text += f", N = {n}"
-    if ds.attrs.get("status") != "success":
-        text += f" ({ds.attrs.get('status')})"
+    status = Status.from_label(ds.attrs.get("status", Status.SUCCESS))
+    if not status.success:
+        text += f" ({status.outcome})"
     return text
 
 
@@ -60,7 +62,7 @@ def plot_prescribed(datasets: xr.Dataset | Sequence[xr.Dataset], *, title: str |
         axes[0].plot(t, ds.qdot_theta.values, label=label)
         line, = axes[1].plot(t, ds.tip_deflection.values / f_tip, label=label)
         axes[2].plot(t, ds.tau.values / f_tau, label=label)
-        if ds.attrs.get("status") != "success" and t.size:
+        if not Status.from_label(ds.attrs.get("status", Status.SUCCESS)).success and t.size:
             for ax, v in zip(axes[1:], (ds.tip_deflection.values[-1] / f_tip, ds.tau.values[-1] / f_tau),
                              strict=True):
                 ax.plot(t[-1], v, "x", color=line.get_color(), markersize=9)

@@ -17,6 +17,8 @@ import numpy as np
 import xarray as xr
 from matplotlib.ticker import MaxNLocator
 
+from microbeam.integrate.status import Status
+
 __all__ = ["plant_label", "plot_figure4", "plot_response", "response_units", "si_prefix"]
 
 _PREFIX = [(1e-18, "a"), (1e-15, "f"), (1e-12, "p"), (1e-9, "n"), (1e-6, "\u00b5"), (1e-3, "m"), (1.0, "")]
@@ -94,10 +96,10 @@ def response_units(datasets: Sequence[xr.Dataset]) -> dict[str, tuple[float, str
 
 
 def _status_note(ds: xr.Dataset) -> str | None:
-    status = ds.attrs.get("status", "success")
-    if status == "success":
+    status = Status.from_label(ds.attrs.get("status", Status.SUCCESS))
+    if status.success:
         return None
-    return f"{status} at t = {ds.attrs.get('t_stop_s', float(ds.time.values[-1])):.3g} s"
+    return f"{status.outcome} at t = {ds.attrs.get('t_stop_s', float(ds.time.values[-1])):.3g} s"
 
 
 def _finish_axis(ax, ds: xr.Dataset, ft: float, time_axis: bool = True) -> None:

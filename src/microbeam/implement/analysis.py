@@ -26,6 +26,7 @@ from microbeam.implement.rates import MinRateResult, min_sample_rate
 from microbeam.implement.trajectory import HybridResult
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
+from microbeam.record import Record
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -34,8 +35,8 @@ __all__ = ["ImplementationReport", "analyse"]
 
 
 @filldoc
-@dataclass(frozen=True, eq=False)
-class ImplementationReport:
+@dataclass(frozen=True, eq=False, repr=False)
+class ImplementationReport(Record):
     """Stability, minimum rate, noise RMS and a hybrid run of one digital implementation.
 
     Attributes

@@ -18,6 +18,7 @@ import numpy as np
 from microbeam.errors import ParameterError
 from microbeam.implement.noisespec import NoiseSpec
 from microbeam.implement.sensors import check_sensors
+from microbeam.record import Record, quantity
 
 __all__ = ["MAX_DELAY_SAMPLES", "OBSERVERS", "Implementation", "check_count"]
 
@@ -62,8 +63,8 @@ def check_count(name: str, value: object, minimum: int) -> int:
     return int(value)
 
 
-@dataclass(frozen=True)
-class Implementation:
+@dataclass(frozen=True, repr=False)
+class Implementation(Record):
     """A digital implementation of a controller (validated at construction).
 
     Parameters
@@ -90,15 +91,16 @@ class Implementation:
         closed-loop eigenvalues lambda of the design model (> 0; 2 = twice as fast).
     """
 
-    rate_hz: float
-    delay_samples: float | None = None
-    delay_seconds: float | None = None
-    sensors: tuple[str, ...] = ("hub", "tip")
-    observer: str = "none"
-    noise: NoiseSpec | None = None
-    tau_max: float | None = None
-    seed: int = 0
-    observer_speed: float = 2.0
+    rate_hz: float = quantity("Hz", "sample rate f_s", key="sample_rate_hz")
+    delay_samples: float | None = quantity("samples", "computation delay D", default=None)
+    delay_seconds: float | None = quantity("s", "computation delay tau_d", key="delay_s", default=None)
+    sensors: tuple[str, ...] = quantity("", "outputs read by the observer", default=("hub", "tip"))
+    observer: str = quantity("", "none, luenberger or kalman", default="none")
+    noise: NoiseSpec | None = quantity("", "noise densities and quantisation", default=None)
+    tau_max: float | None = quantity("N m", "torque saturation |tau| <= tau_max", key="tau_max_N_m",
+                                     default=None)
+    seed: int = quantity("", "seed of every random draw", default=0)
+    observer_speed: float = quantity("1", "Luenberger poles exp(speed lambda T)", default=2.0)
 
     def __post_init__(self) -> None:
         _positive("rate_hz", self.rate_hz, fix="give the sample rate in Hz, e.g. 2e6.")

@@ -39,12 +39,13 @@ from microbeam.implement.sampling import SampledPlant, sample, spectral_radius, 
 from microbeam.implement.sensors import output_rows
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
+from microbeam.record import Record
 
 __all__ = ["DigitalLoop", "design_observer", "digital_loop"]
 
 
-@dataclass(frozen=True, eq=False)
-class DigitalLoop:
+@dataclass(frozen=True, eq=False, repr=False)
+class DigitalLoop(Record):
     """Linearised sampled loop of a plant under a digitally implemented controller.
 
     Attributes
@@ -109,6 +110,13 @@ class DigitalLoop:
     def decay_rate(self) -> float:
         """Per-time decay rate ``f_s ln rho`` [1/s] (tends to max Re lambda as f_s grows)."""
         return self.impl.rate_hz * math.log(self.spectral_radius)
+
+    def to_dict(self) -> dict:
+        """JSON-friendly summary: stability, spectral radius, decay rate, noise inputs, the implementation
+        (the matrices stay on the object)."""
+        return {"stable": self.stable, "spectral_radius": self.spectral_radius,
+                "decay_rate_per_s": self.decay_rate, "noise_inputs": list(self.noise_names),
+                **self.impl.to_dict()}
 
     def separated_eigenvalues(self) -> np.ndarray:
         """Eigenvalues the separation principle predicts: state feedback, ``Phi - L C``, register zeros.

@@ -46,6 +46,7 @@ from microbeam.implement.sampling import sample, spectral_radius, state_feedback
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 from microbeam.progress import progress_bar
+from microbeam.record import Record
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -102,8 +103,8 @@ def spectral_radii(
     return out.reshape(rates.shape)
 
 
-@dataclass(frozen=True, eq=False)
-class MinRateResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class MinRateResult(Record):
     """Result of :func:`min_sample_rate`.
 
     Attributes

@@ -22,6 +22,7 @@ from microbeam.implement.implementation import Implementation
 from microbeam.implement.loop import DigitalLoop
 from microbeam.integrate import Status
 from microbeam.model.plant import Plant
+from microbeam.record import Record
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -29,8 +30,8 @@ if TYPE_CHECKING:
 __all__ = ["HybridResult", "hybrid_dataset"]
 
 
-@dataclass(frozen=True, eq=False)
-class HybridResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class HybridResult(Record):
     """One hybrid run: the dataset and its summary.
 
     Attributes
@@ -46,9 +47,9 @@ class HybridResult:
     impl: Implementation
 
     @property
-    def status(self) -> str:
-        """``"success"`` or ``"diverged"``."""
-        return self.dataset.attrs["status"]
+    def status(self) -> Status:
+        """Outcome of the run (:attr:`~microbeam.integrate.Status.SUCCESS` or ``DIVERGED``)."""
+        return Status.of(self.dataset)
 
     def to_dict(self) -> dict:
         """JSON-friendly summary: status, peaks, final state, saturation, and the implementation."""
@@ -58,7 +59,7 @@ class HybridResult:
         e = ds.energy.values
         tau_max = self.impl.tau_max
         return {
-            "status": self.status,
+            "status": self.status.outcome,
             "message": ds.attrs["message"],
             "n_samples": int(ds.attrs["n_samples"]),
             "t_final_s": float(ds.time.values[-1]),

@@ -8,7 +8,13 @@ do: ``Status.MAX_STEPS.message(...)`` says what happened and what to do about it
 
 Two codes exist only in sweeps: :attr:`Status.SKIPPED` (the gains violate eq. 26, the
 sample is not integrated) and :attr:`Status.NOT_COMPUTED` (the fill value of a chunk not
-committed yet).
+committed yet). :attr:`Status.RUNNING` exists only inside the kernels (a lane still
+integrating); it is never an outcome, so :meth:`Status.labels` and
+:meth:`Status.describe_codes` leave it out.
+
+A result carries its :class:`Status`; the label is the word of a file (JSON, dataset
+attribute, Zarr attribute) and :meth:`Status.from_label` reads it back, so code compares
+members (``status.success``), never strings.
 """
 
 from __future__ import annotations
@@ -17,15 +23,15 @@ from enum import IntEnum
 
 import numpy as np
 
+from microbeam.errors import ConfigError
+
 __all__ = ["RUNNING", "Status"]
-
-#: Code of a lane that is still integrating (inside the kernels only).
-RUNNING = -3
-
 
 class Status(IntEnum):
     """Outcome of an integration; the integer value is what the kernels and stores hold."""
 
+    RUNNING = -3
+    """A lane still integrating (inside the kernels only; never an outcome)."""
     NOT_COMPUTED = -2
     """A sweep sample whose chunk has not been committed yet (fill value of the store)."""
     SKIPPED = -1
@@ -45,6 +51,11 @@ class Status(IntEnum):
     def label(self) -> str:
         """The word written to datasets, stores and JSON (``"success"``, ``"max_steps"``, ...)."""
         return _LABELS[self]
+
+    @property
+    def success(self) -> bool:
+        """Whether the run reached ``t_end`` (:attr:`SUCCESS`)."""
+        return self is Status.SUCCESS
 
     @property
     def diverged(self) -> bool:
@@ -123,19 +134,68 @@ class Status(IntEnum):
                 "the state overflowed, so lower bound to catch the divergence earlier and check "
                 "the parameters."
             )
+        if self is Status.RUNNING:
+            return f"Still integrating at s = {t_final:.6g} (t_end = {t_end:g})."
         if self is Status.SKIPPED:
             return "Not integrated: the controller gains violate eq. (26) on the design model."
         return "Not computed yet: resume the sweep to compute it."
 
     @classmethod
+    def outcomes(cls) -> tuple[Status, ...]:
+        """Every member a finished run or sample can hold (all but :attr:`RUNNING`)."""
+        return tuple(s for s in cls if s is not Status.RUNNING)
+
+    @classmethod
     def labels(cls) -> dict[int, str]:
-        """``{code: label}`` of every member (for store attributes and legends)."""
-        return {int(s): s.label for s in cls}
+        """``{code: label}`` of every outcome (for store attributes and legends)."""
+        return {int(s): s.label for s in cls.outcomes()}
 
     @classmethod
     def describe_codes(cls) -> str:
-        """One line listing every code and its label (a dataset's ``long_name``)."""
-        return ", ".join(f"{int(s)} {s.label}" for s in cls)
+        """One line listing every outcome code and its label (a dataset's ``long_name``)."""
+        return ", ".join(f"{int(s)} {s.label}" for s in cls.outcomes())
+
+    @classmethod
+    def from_label(cls, label: str | Status) -> Status:
+        """The member a file's word names: its :attr:`label` or its :attr:`outcome`.
+
+        ``"diverged"`` reads as :attr:`DIVERGED` (a single run's outcome folds
+        :attr:`NONFINITE` into it). A :class:`Status` is returned as is.
+
+        Parameters
+        ----------
+        label : str or Status
+            The word read from a dataset attribute, JSON file or store.
+
+        Returns
+        -------
+        Status
+            The member.
+        """
+        if isinstance(label, Status):
+            return label
+        try:
+            return _BY_LABEL[label]
+        except (KeyError, TypeError):
+            raise ConfigError(
+                f"Unknown status label {label!r}; valid labels are {', '.join(_BY_LABEL)}."
+            ) from None
+
+    @classmethod
+    def of(cls, dataset: object) -> Status:
+        """The status of a run's dataset (its ``status`` attribute, a label at the file boundary).
+
+        Parameters
+        ----------
+        dataset : xarray.Dataset
+            A dataset of :func:`microbeam.simulate.simulate` or of a hybrid run.
+
+        Returns
+        -------
+        Status
+            The member its ``status`` attribute names.
+        """
+        return cls.from_label(dataset.attrs["status"])
 
     @staticmethod
     def diverged_mask(codes: np.ndarray) -> np.ndarray:
@@ -156,6 +216,7 @@ class Status(IntEnum):
 
 
 _LABELS = {
+    Status.RUNNING: "running",
     Status.NOT_COMPUTED: "not_computed",
     Status.SKIPPED: "skipped_invalid_gains",
     Status.SUCCESS: "success",
@@ -164,3 +225,7 @@ _LABELS = {
     Status.STEP_UNDERFLOW: "step_underflow",
     Status.NONFINITE: "nonfinite",
 }
+_BY_LABEL = {label: status for status, label in _LABELS.items()}
+
+#: Code of a lane that is still integrating (the kernels compare plain ints).
+RUNNING = int(Status.RUNNING)

@@ -70,7 +70,7 @@ def figure2_run(model, plant, x0, gains, s) -> tuple[xr.Dataset, list[dict]]:
         The dataset and the claims.
     """
     c2 = design_controlled_lagrangian(model, gains.replace(omegabar=0.0))
-    ds = simulate(plant, c2, x0, s.t_fig2, rtol=s.rtol, atol=s.atol, n_save=s.n_save)
+    ds = simulate(plant, c2, x0, s.t_fig2, options=s.options, n_save=s.n_save)
     e = ds.energy.values
     drift = float(np.max(np.abs(e - e[0])) / e[0])
     centre = float(np.max(np.abs(linearize(plant, c2).eigenvalues.real)) / model.omega1)
@@ -113,7 +113,7 @@ def figure3_run(plant, x0, ctrl, s) -> tuple[xr.Dataset, list[dict]]:
     tuple
         The dataset and the claims.
     """
-    ds = simulate(plant, ctrl, x0, s.t_fig3, rtol=s.rtol, atol=s.atol, n_save=s.n_save)
+    ds = simulate(plant, ctrl, x0, s.t_fig3, options=s.options, n_save=s.n_save)
     e3 = ds.energy.values
     decay = float(e3[-1] / e3[0])
     rise = float(np.max(np.diff(e3)) / e3[0])
@@ -161,7 +161,7 @@ def figure4_run(model, plant, x0, ctrl, dl, s) -> tuple[xr.Dataset, str, dict]:
     """
     expected = {-0.06: "asymptotically stable", -0.07: "stable", -0.09: "unstable"}[dl]
     p4 = plant.perturbed("length", dl)
-    ds = simulate(p4, ctrl, x0, s.t_fig4, rtol=s.rtol, atol=s.atol, n_save=s.n_save)
+    ds = simulate(p4, ctrl, x0, s.t_fig4, options=s.options, n_save=s.n_save)
     rate = envelope_rate(ds, max_amplitude=0.3 * model.device.thickness)
     lin = linearize(p4, ctrl).max_real
     want_growth = expected == "unstable"

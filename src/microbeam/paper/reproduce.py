@@ -35,6 +35,7 @@ from microbeam import __version__
 from microbeam.control.gains import DEFAULT_GAINS, Gains
 from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.docstrings import filldoc
+from microbeam.integrate.options import SolverOptions
 from microbeam.io import make_dirs_durable, to_jsonable, write_json_atomic, write_netcdf_atomic
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
@@ -80,6 +81,11 @@ class ReproduceSettings:
     rtol: float = 1e-10
     atol: float = 1e-12
     n_save: int = 4001
+
+    @property
+    def options(self) -> SolverOptions:
+        """The solver options of every run: the defaults with :attr:`rtol` and :attr:`atol`."""
+        return SolverOptions.resolve(None, rtol=self.rtol, atol=self.atol)
 
 
 @dataclass(frozen=True, eq=False)

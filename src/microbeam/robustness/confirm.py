@@ -10,10 +10,10 @@ Each sample starts from the paper's initial condition (q_f = 1e-7 m, everything 
 and runs ``periods`` periods ``2 pi / omega_1`` of its own plant. Its nonlinear verdict is
 *stable* when the run reached its horizon and the envelope of the nondimensional state over
 the last tenth of the horizon is below that over the first tenth, *unstable* otherwise (it
-diverged, or the envelope grew). A disagreement with the linear verdict is *decisive* when
-the linear prediction changes the amplitude by more than a factor e over the horizon
-(``|max Re(lambda)| t_end > 1``); closer to the boundary the horizon cannot tell, and such
-samples are reported as undecided.
+diverged, or the envelope grew): the one rule of :mod:`microbeam.verdict`. A disagreement
+with the linear verdict is *decisive* when the linear prediction changes the amplitude by more
+than a factor e over the horizon (``|max Re(lambda)| t_end > 1``); closer to the boundary the
+horizon cannot tell, and such samples are reported as undecided.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from microbeam.integrate import Status, integrate_batch
 from microbeam.model.params import PARAMETER_NAMES
 from microbeam.model.plant import Plant
 from microbeam.progress import progress_bar
+from microbeam.verdict import envelope_ratio, nonlinear_stable
 
 __all__ = ["NonlinearCheck", "choose_samples", "confirm_nonlinear"]
 
@@ -48,8 +49,8 @@ class NonlinearCheck:
         ``(k,)`` largest real part of the linearised loop [1/s].
     envelope_ratio : numpy.ndarray
         ``(k,)`` envelope of the last tenth over the first tenth (nondimensional state).
-    status : tuple of str
-        Outcome label of each run.
+    status : tuple of Status
+        Outcome of each run (its label in :meth:`to_dict`).
     t_end_s : numpy.ndarray
         ``(k,)`` horizon of each run [s].
     periods : float
@@ -65,7 +66,7 @@ class NonlinearCheck:
     nonlinear_stable: np.ndarray = field(repr=False)
     max_real: np.ndarray = field(repr=False)
     envelope_ratio: np.ndarray = field(repr=False)
-    status: tuple[str, ...] = field(repr=False)
+    status: tuple[Status, ...] = field(repr=False)
     t_end_s: np.ndarray = field(repr=False)
     periods: float
     q_f0: float
@@ -97,17 +98,11 @@ class NonlinearCheck:
                 {"sample": int(self.indices[k]), "linear_stable": bool(self.linear_stable[k]),
                  "nonlinear_stable": bool(self.nonlinear_stable[k]),
                  "max_real_rad_s": float(self.max_real[k]),
-                 "envelope_ratio": float(self.envelope_ratio[k]), "status": self.status[k],
+                 "envelope_ratio": float(self.envelope_ratio[k]), "status": self.status[k].outcome,
                  "decisive": bool(self.decisive[k])}
                 for k in dis
             ],
         }
-
-
-def _window_max(a: np.ndarray) -> np.ndarray:
-    """Row maxima ignoring NaN (points after a lane stopped); ``inf`` for a row with none left."""
-    m = np.where(np.isnan(a), -np.inf, a).max(axis=1)
-    return np.where(np.isneginf(m), np.inf, m)
 
 
 def choose_samples(max_real: np.ndarray, n: int | None, seed: int) -> np.ndarray:
@@ -184,7 +179,6 @@ def confirm_nonlinear(nominal: Plant, controller: Controller, names, samples: np
     idx = np.asarray(indices, dtype=int)
     s_end = 2 * np.pi * float(periods)
     tc = np.linspace(0.0, s_end, max(20, int(_POINTS_PER_PERIOD * periods)))
-    tenth = max(2, tc.size // 10)
     law = controller.feedback_law(nominal.n_modes)
     ratio = np.empty(idx.size)
     status = np.empty(idx.size, dtype=np.int64)
@@ -197,13 +191,12 @@ def confirm_nonlinear(nominal: Plant, controller: Controller, names, samples: np
             y0 = initial_state(plants, q_f=q_f0) / loop.scales.state
             res = integrate_batch(loop.system, y0, s_end, t_coarse=tc)
             env = np.abs(res.y_coarse).max(axis=2)  # (lanes, points): inf-norm of the state; NaN once stopped
-            ratio[lo:lo + sel.size] = _window_max(env[:, -tenth:]) / _window_max(env[:, :tenth])
+            ratio[lo:lo + sel.size] = envelope_ratio(env, min_points=2)
             status[lo:lo + sel.size] = res.status
             t_end[lo:lo + sel.size] = s_end * np.asarray(loop.scales.time)
             advance(sel.size)
-    ok = status == Status.SUCCESS
     return NonlinearCheck(
-        indices=idx, linear_stable=max_real[idx] < 0, nonlinear_stable=ok & (ratio < 1.0),
-        max_real=max_real[idx], envelope_ratio=ratio, status=tuple(Status(int(c)).outcome for c in status),
+        indices=idx, linear_stable=max_real[idx] < 0, nonlinear_stable=nonlinear_stable(status, ratio),
+        max_real=max_real[idx], envelope_ratio=ratio, status=tuple(Status(int(c)) for c in status),
         t_end_s=t_end, periods=float(periods), q_f0=float(q_f0), stratified=bool(stratified),
     )

@@ -17,8 +17,8 @@ def check_delta_range(
 
     Parameters
     ----------
-    delta_range : tuple of float
-        ``(lo, hi)``.
+    delta_range : tuple of float or Range
+        ``(lo, hi)`` (a :class:`~microbeam.ranges.Range` unpacks as its ends).
     name : str
         Name in the message (e.g. ``"--range"``).
     around_zero : bool

@@ -15,7 +15,7 @@ smallest margin).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
@@ -23,11 +23,14 @@ import xarray as xr
 from microbeam.closed_loop import Controller, linearize
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.integrate.options import DEFAULT_METHOD
+from microbeam.integrate.options import DEFAULT_METHOD, SolverOptions
+from microbeam.integrate.status import Status
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, check_uncertain_parameter
+from microbeam.record import Record, quantity
 from microbeam.robustness.critical import CriticalPerturbation, critical_perturbations
 from microbeam.simulate import initial_state, simulate
+from microbeam.verdict import envelope_ratio, nonlinear_stable
 
 __all__ = ["SpilloverCase", "SpilloverResult", "WorstCaseResponse", "spillover"]
 
@@ -91,16 +94,16 @@ class SpilloverCase:
         }
 
 
-@dataclass(frozen=True)
-class WorstCaseResponse:
+@dataclass(frozen=True, repr=False)
+class WorstCaseResponse(Record):
     """Nonlinear response of the worst-case plant from the paper's initial condition.
 
     Attributes
     ----------
     n_modes : int
         Modes N of the simulated plant.
-    status : str
-        Status of :func:`microbeam.simulate.simulate` (``"success"``, ``"diverged"``, ...).
+    status : Status
+        Outcome of :func:`microbeam.simulate.simulate` (its label in :meth:`to_dict`).
     t_end_s : float
         Requested horizon [s].
     t_final_s : float
@@ -121,34 +124,24 @@ class WorstCaseResponse:
         The simulation (not part of :meth:`to_dict`).
     """
 
-    n_modes: int
-    status: str
-    t_end_s: float
-    t_final_s: float
-    peak_q_f_m: tuple[float, ...]
-    q_f_envelope_last_m: tuple[float, ...]
-    tip_envelope_first_m: float
-    tip_envelope_last_m: float
-    decay_ratio: float
-    peak_tau_N_m: float
-    energy_ratio: float
-    dataset: xr.Dataset = field(repr=False)
+    n_modes: int = quantity("count", "modes N of the simulated plant")
+    status: Status = quantity("", "outcome of the simulation")
+    t_end_s: float = quantity("s", "requested horizon")
+    t_final_s: float = quantity("s", "time reached")
+    peak_q_f_m: tuple[float, ...] = quantity("m", "max |q_r| over the run, per mode")
+    q_f_envelope_last_m: tuple[float, ...] = quantity("m", "max |q_r| over the last tenth, per mode")
+    tip_envelope_first_m: float = quantity("m", "max |w(L)| over the first tenth")
+    tip_envelope_last_m: float = quantity("m", "max |w(L)| over the last tenth")
+    decay_ratio: float = quantity("1", "last over first tip envelope (< 1: the response decays)")
+    peak_tau_N_m: float = quantity("N m", "max |tau|")
+    energy_ratio: float = quantity("1", "final over initial value of the controller's energy function")
+    dataset: xr.Dataset = quantity(serialise=False, repr=False)
 
-    def to_dict(self) -> dict:
-        """JSON-friendly dict (without the dataset)."""
-        return {
-            "n_modes": self.n_modes,
-            "status": self.status,
-            "t_end_s": self.t_end_s,
-            "t_final_s": self.t_final_s,
-            "peak_q_f_m": list(self.peak_q_f_m),
-            "q_f_envelope_last_m": list(self.q_f_envelope_last_m),
-            "tip_envelope_first_m": self.tip_envelope_first_m,
-            "tip_envelope_last_m": self.tip_envelope_last_m,
-            "decay_ratio": self.decay_ratio,
-            "peak_tau_N_m": self.peak_tau_N_m,
-            "energy_ratio": self.energy_ratio,
-        }
+    @property
+    def stable(self) -> bool:
+        """The nonlinear verdict (:func:`microbeam.verdict.nonlinear_stable`): reached the horizon and
+        :attr:`decay_ratio` < 1."""
+        return nonlinear_stable(self.status, self.decay_ratio)
 
 
 @dataclass(frozen=True)
@@ -217,21 +210,22 @@ class SpilloverResult:
 def _worst_response(model: HubBeamModel, controller: Controller, n_modes: int, t_end: float,
                     method: str, n_save: int, q_f: float) -> WorstCaseResponse:
     plant = Plant.from_model(model, n_modes)
-    ds = simulate(plant, controller, initial_state(plant, q_f=q_f), t_end, method=method, n_save=n_save)
+    ds = simulate(plant, controller, initial_state(plant, q_f=q_f), t_end,
+                  options=SolverOptions(method=method), n_save=n_save)
     tip = np.abs(ds["tip_deflection"].values)
     k = max(1, tip.size // 10)
     first, last = float(tip[:k].max()), float(tip[-k:].max())
     e = ds["energy"].values
     return WorstCaseResponse(
         n_modes=n_modes,
-        status=str(ds.attrs["status"]),
+        status=Status.of(ds),
         t_end_s=float(t_end),
         t_final_s=float(ds.attrs["t_final_s"]),
         peak_q_f_m=tuple(float(x) for x in np.abs(ds["q_f"].values).max(axis=0)),
         q_f_envelope_last_m=tuple(float(x) for x in np.abs(ds["q_f"].values[-k:]).max(axis=0)),
         tip_envelope_first_m=first,
         tip_envelope_last_m=last,
-        decay_ratio=last / first if first > 0 else float("nan"),
+        decay_ratio=envelope_ratio(tip),
         peak_tau_N_m=float(np.abs(ds["tau"].values).max()),
         energy_ratio=float(e[-1] / e[0]) if e[0] != 0 else float("nan"),
         dataset=ds,

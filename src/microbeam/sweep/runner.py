@@ -309,7 +309,7 @@ def run_sweep(
 
 
 def _status_counts(st: SweepStore) -> dict[str, int]:
-    arr = st._group["status"]
+    arr = st.variable("status")
     counts = np.zeros(256, dtype=np.int64)
     step = max(st.spec.chunk_size, (1_000_000 // st.spec.chunk_size) * st.spec.chunk_size)
     for lo in range(0, st.spec.n_samples, step):

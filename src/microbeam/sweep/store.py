@@ -188,6 +188,15 @@ class SweepStore:
         """The group attributes."""
         return dict(self._group.attrs)
 
+    def variable(self, name: str) -> Any:
+        """The stored zarr array ``name`` (a slice of it reads only the chunks it needs).
+
+        Parameters
+        ----------
+        name : str
+            A variable of the store, e.g. ``"status"``."""
+        return self._group[name]
+
     def chunk_commits(self) -> np.ndarray:
         """``(n_chunks,)`` commit record: 0 for a pending chunk, 1 for a committed one."""
         return np.asarray(self._group["chunk_commits"][:])

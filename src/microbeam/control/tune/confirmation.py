@@ -6,7 +6,8 @@ there, scaled to a nondimensional state norm ``amplitude / h`` (about the elasti
 first-mode deflection ``amplitude``, so a high mode is not started at a large strain). Along the
 trajectory the modulus of that mode's modal coordinate (projection on its left eigenvector) is the
 envelope of the mode; its fitted exponential rate (:func:`envelope_rate`) must match the predicted
-``max Re(lambda)``.
+``max Re(lambda)``. Whether the run is stable at all is the one rule of :mod:`microbeam.verdict`
+(:attr:`NonlinearConfirmation.stable`), as for the Monte Carlo confirmation and spillover.
 """
 
 from __future__ import annotations
@@ -18,15 +19,19 @@ import numpy as np
 
 from microbeam.closed_loop import linearize
 from microbeam.docstrings import filldoc
+from microbeam.integrate.options import SolverOptions
+from microbeam.integrate.status import Status
 from microbeam.model.plant import Plant
+from microbeam.record import Record, quantity
 from microbeam.scaling import Scales
 from microbeam.simulate import simulate
+from microbeam.verdict import envelope_ratio, nonlinear_stable
 
 __all__ = ["NonlinearConfirmation", "confirm_worst_point", "envelope_rate"]
 
 
-@dataclass(frozen=True)
-class NonlinearConfirmation:
+@dataclass(frozen=True, repr=False)
+class NonlinearConfirmation(Record):
     """Nonlinear simulation of the worst point (see the module docstring).
 
     Attributes
@@ -43,25 +48,32 @@ class NonlinearConfirmation:
         ``max Re(lambda)`` of the linearised loop at the point [1/s].
     t_end_s : float
         Horizon [s].
-    status : str
-        Status of the simulation.
+    status : Status
+        Outcome of the simulation (its label in :meth:`to_dict`).
     peak_torque_N_m : float
         ``max |tau|`` of the response [N m].
     initial_amplitude_m : float
         Largest modal deflection of the initial state [m].
+    envelope_ratio : float
+        The mode's envelope over the last tenth of the run over that over the first tenth [-]: with
+        the status, the verdict of the rule shared with robustness and spillover (:attr:`stable`).
     """
 
-    verdict: str
-    envelope_rate_1_s: float
-    predicted_rate_1_s: float
-    t_end_s: float
-    status: str
-    peak_torque_N_m: float
-    initial_amplitude_m: float
+    verdict: str = quantity("", "confirmed, decays, does not decay or failed: <status>")
+    envelope_rate_1_s: float = quantity("1/s", "fitted exponential rate of the slowest mode's envelope")
+    predicted_rate_1_s: float = quantity("1/s", "max Re(lambda) of the linearised loop at the point")
+    t_end_s: float = quantity("s", "horizon")
+    status: Status = quantity("", "outcome of the simulation")
+    peak_torque_N_m: float = quantity("N m", "max |tau| of the response")
+    initial_amplitude_m: float = quantity("m", "largest modal deflection of the initial state")
+    envelope_ratio: float = quantity("1", "the slowest mode's envelope, last tenth over first tenth "
+                                          "(microbeam.verdict)", default=math.nan)
 
-    def to_dict(self) -> dict:
-        """JSON-friendly dict."""
-        return dict(self.__dict__)
+    @property
+    def stable(self) -> bool:
+        """The nonlinear verdict of :func:`microbeam.verdict.nonlinear_stable` (the rule of the Monte Carlo
+        confirmation and of spillover): reached the horizon and :attr:`envelope_ratio` < 1."""
+        return nonlinear_stable(self.status, self.envelope_ratio)
 
 
 def envelope_rate(time: np.ndarray, amplitude: np.ndarray, skip: float = 0.05) -> float:
@@ -126,17 +138,18 @@ def confirm_worst_point(
     if freq > 0:
         t_end = min(t_end, 200 * 2 * math.pi / freq)
     t_end = min(t_end, max_periods * 2 * math.pi / pw.model.omega1)
-    ds = simulate(pw, controller, x0, t_end, n_save=2001, rtol=1e-10, atol=1e-13, max_steps=2_000_000)
-    status = str(ds.attrs["status"])
+    ds = simulate(pw, controller, x0, t_end, n_save=2001,
+                  options=SolverOptions(rtol=1e-10, atol=1e-13, max_steps=2_000_000))
+    status = Status.of(ds)
     x = np.concatenate(
         [ds.q_f.values, ds.q_theta.values[:, None], ds.qdot_f.values, ds.qdot_theta.values[:, None]], axis=1
     )
     z = np.abs((sc.to_nondim(x - ref)) @ np.linalg.inv(v)[k])  # the slowest mode's modal coordinate
     env = envelope_rate(ds.time.values, z)
-    if status == "diverged" and rate > 0:
+    if status.diverged and rate > 0:
         verdict = "confirmed: diverged"
-    elif status != "success":
-        verdict = f"failed: {status}"
+    elif not status.success:
+        verdict = f"failed: {status.outcome}"
     elif math.isfinite(env) and np.sign(env) == np.sign(rate) and abs(env - rate) <= 0.1 * abs(rate):
         verdict = "confirmed"
     else:
@@ -149,4 +162,5 @@ def confirm_worst_point(
         status=status,
         peak_torque_N_m=float(np.max(np.abs(ds.tau.values))),
         initial_amplitude_m=float(np.max(np.abs(x0[: n - 1]))),
+        envelope_ratio=envelope_ratio(z),
     )

@@ -310,7 +310,7 @@ class TuneProblem:
         x = loop.scales.to_si(summ.y_coarse)  # (P, k, 2n)
         n = self.plant.model.n_dof
         tau = law.torque(np.moveaxis(x[..., :n], 1, 0), np.moveaxis(x[..., n:], 1, 0))  # (k, P)
-        peak = np.where(summ.status == 0, np.max(np.abs(tau), axis=0), np.inf)
+        peak = np.where(summ.success, np.max(np.abs(tau), axis=0), np.inf)
         return peak, gain
 
     def constraint_violation(self, batch: CandidateBatch, worst_damping: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from microbeam.control.tune.objective import CLIP, CandidateBatch, TuneProblem, torque_samples
+from microbeam.integrate.status import Status
 from microbeam.model.plant import Plant
 from microbeam.simulate import initial_state, simulate
 
@@ -115,4 +116,4 @@ def nominal_peak_torque(plant: Plant, controller, initial_deflection: float, tor
         t_end,
         n_save=torque_samples(torque_periods),
     )
-    return float(np.max(np.abs(ds.tau.values))) if ds.attrs["status"] == "success" else math.inf
+    return float(np.max(np.abs(ds.tau.values))) if Status.of(ds).success else math.inf

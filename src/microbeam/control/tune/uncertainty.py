@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 
 from microbeam.errors import ParameterError
 from microbeam.model.params import PARAMETER_NAMES
+from microbeam.ranges import Range
 
 __all__ = ["UncertaintySet", "parse_uncertainty"]
 
@@ -76,6 +77,11 @@ class UncertaintySet:
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "lo", tuple(lo))
         object.__setattr__(self, "hi", tuple(hi))
+
+    @property
+    def ranges(self) -> tuple[Range, ...]:
+        """The box as one :class:`~microbeam.ranges.Range` of relative change per parameter."""
+        return tuple(Range(a, b) for a, b in zip(self.lo, self.hi, strict=True))
 
     @property
     def dimension(self) -> int:
@@ -228,7 +234,7 @@ def parse_uncertainty(spec: str | Mapping[str, tuple[float, float]]) -> Uncertai
     ----------
     spec : str or mapping
         Comma-separated ``name=LO:HI`` (or ``name=W`` for ``-W:W``) items, or a mapping
-        ``name -> (lo, hi)``.
+        ``name -> (lo, hi)`` or ``name ->`` :class:`~microbeam.ranges.Range`.
 
     Returns
     -------
@@ -241,7 +247,7 @@ def parse_uncertainty(spec: str | Mapping[str, tuple[float, float]]) -> Uncertai
         If an item is malformed, a name unknown or given twice, or a range invalid.
     """
     if isinstance(spec, Mapping):
-        items = list(spec.items())
+        items = [(k, tuple(v)) for k, v in spec.items()]
         return UncertaintySet(
             tuple(k for k, _ in items), tuple(v[0] for _, v in items), tuple(v[1] for _, v in items)
         )

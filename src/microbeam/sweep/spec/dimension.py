@@ -10,13 +10,13 @@ reads one dimension from the TOML (a fixed value or a table with ``value``,
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from microbeam.ranges import Range
 from microbeam.sweep.spec.values import check_table, fail, read_integer, read_quantity
 
 __all__ = [
@@ -71,14 +71,18 @@ class Dimension:
         """The device parameter name of a ``d_<name>`` dimension (else the name itself)."""
         return self.name[2:] if self.name.startswith("d_") else self.name
 
+    @property
+    def range(self) -> Range | None:
+        """The :class:`~microbeam.ranges.Range` of a ``"range"`` dimension (else None)."""
+        if self.kind != "range":
+            return None
+        lo, hi = self.values
+        return Range(lo, hi, self.num, self.scale)
+
     def grid_values(self) -> np.ndarray:
         """The values this dimension takes in grid mode."""
-        if self.kind == "range":
-            lo, hi = self.values
-            if self.scale == "log":
-                return np.geomspace(lo, hi, self.num)
-            return np.linspace(lo, hi, self.num)
-        return np.array(self.values, dtype=float)
+        r = self.range
+        return r.grid() if r is not None else np.array(self.values, dtype=float)
 
     @property
     def varied(self) -> bool:
@@ -98,11 +102,9 @@ class Dimension:
         numpy.ndarray
             Samples (SI units): uniform or log-uniform in a range, uniform among ``values``.
         """
-        if self.kind == "range":
-            lo, hi = self.values
-            if self.scale == "log":
-                return np.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))
-            return lo + u * (hi - lo)
+        r = self.range
+        if r is not None:
+            return r.sample(u)
         vals = np.array(self.values, dtype=float)
         idx = np.minimum((u * vals.size).astype(np.int64), vals.size - 1)
         return vals[idx]
