@@ -28,6 +28,7 @@ from microbeam.robustness import (
     wilson_interval,
 )
 from microbeam.robustness.spillover import spillover
+from microbeam.verdict import envelope_ratio
 
 CRIT = -0.0750013  # critical relative length change of DEFAULT_GAINS (tests/test_robustness.py)
 
@@ -325,6 +326,7 @@ def test_spillover_worst_case_simulation(model, ctrl):
     assert resp.status is Status.SUCCESS and resp.status.success and resp.n_modes == 2
     assert resp.dataset.sizes["mode"] == 2
     assert resp.decay_ratio < 0.5 and resp.energy_ratio < 1.0
+    assert resp.stable and resp.decay_ratio == envelope_ratio(np.abs(resp.dataset.tip_deflection.values))
     assert resp.peak_q_f_m[0] == pytest.approx(1e-7) and len(resp.q_f_envelope_last_m) == 2
     assert r.case(1).lower.delta == pytest.approx(-0.18018, abs=1e-4)
     assert r.to_dict()["worst_response"]["status"] == "success"

@@ -141,6 +141,7 @@ def test_tuned_gains_are_stable_over_length_10_percent_and_the_defaults_are_not(
     assert r.certificate.nonlinear.verdict == "confirmed"
     nl = r.certificate.nonlinear
     assert nl.envelope_rate_1_s == pytest.approx(-r.worst_case_decay_rate, rel=0.01)
+    assert nl.stable and 0 < nl.envelope_ratio < 1 and nl.to_dict()["envelope_ratio"] == nl.envelope_ratio
 
 
 def test_the_certificate_is_honest_on_a_finer_independent_grid(length10):
