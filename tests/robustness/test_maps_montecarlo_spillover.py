@@ -12,6 +12,7 @@ from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
 from microbeam.errors import ParameterError
 from microbeam.figures import plot_robustness, plot_stability_map
+from microbeam.integrate import Status
 from microbeam.model.params import PARAMETER_NAMES
 from microbeam.model.plant import Plant
 from microbeam.robustness import (
@@ -27,6 +28,7 @@ from microbeam.robustness import (
     wilson_interval,
 )
 from microbeam.robustness.spillover import spillover
+from microbeam.verdict import envelope_ratio
 
 CRIT = -0.0750013  # critical relative length change of DEFAULT_GAINS (tests/test_robustness.py)
 
@@ -321,9 +323,10 @@ def test_spillover_worst_case_simulation(model, ctrl):
                   t_end=1e-3, n_save=501)
     assert r.worst_n_modes == 2
     resp = r.response
-    assert resp.status == "success" and resp.n_modes == 2
+    assert resp.status is Status.SUCCESS and resp.status.success and resp.n_modes == 2
     assert resp.dataset.sizes["mode"] == 2
     assert resp.decay_ratio < 0.5 and resp.energy_ratio < 1.0
+    assert resp.stable and resp.decay_ratio == envelope_ratio(np.abs(resp.dataset.tip_deflection.values))
     assert resp.peak_q_f_m[0] == pytest.approx(1e-7) and len(resp.q_f_envelope_last_m) == 2
     assert r.case(1).lower.delta == pytest.approx(-0.18018, abs=1e-4)
     assert r.to_dict()["worst_response"]["status"] == "success"
