@@ -9,6 +9,7 @@ from __future__ import annotations
 
 __all__ = [
     "ConfigError",
+    "ConvergenceError",
     "GainConditionError",
     "IntegrationError",
     "Interrupted",
@@ -52,6 +53,10 @@ class GainConditionError(ParameterError):
 
 class IntegrationError(MicrobeamError, RuntimeError):
     """A numerical integration could not be carried out as requested."""
+
+
+class ConvergenceError(MicrobeamError, RuntimeError):
+    """An iterative solver (a root bracketing) did not meet its tolerance in its budget."""
 
 
 class StoreMismatchError(ConfigError):

@@ -37,6 +37,11 @@ def _vec(name: str, value, n: int) -> np.ndarray:
     return a
 
 
+def _dot(x: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """``sum_i x[..., i] k[..., i]``: a matrix-vector product for one law, broadcast for a batch."""
+    return x @ k if k.ndim == 1 else np.einsum("...i,...i->...", x, k)
+
+
 @dataclass(frozen=True, eq=False)
 class FeedbackLaw:
     """Polynomial state feedback in plant coordinates (SI).
@@ -112,8 +117,8 @@ class FeedbackLaw:
             The torque, shape ``(...)``.
         """
         q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
-        tau = (np.sum((q - self.q_ref) * self.kq, axis=-1) + np.sum(qdot * self.kv, axis=-1)
-               + self.kc * np.sum(q * self.cm, axis=-1) ** 3 + self.tau0)
+        tau = (_dot(q - self.q_ref, self.kq) + _dot(qdot, self.kv)
+               + self.kc * _dot(q, self.cm) ** 3 + self.tau0)
         if self.kcubic is not None:
             tau = tau + np.einsum("...rst,...r,...s,...t->...", self.kcubic, q, q, q)
         return tau

@@ -13,9 +13,11 @@ nondimensional units.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from microbeam import __version__
 from microbeam.closed_loop import Controller, nondim_system
@@ -24,7 +26,10 @@ from microbeam.feedback import embed_coordinates
 from microbeam.integrate import METHODS, SolverOptions, run_method, state_derivatives
 from microbeam.model.plant import Plant, as_plant
 
-__all__ = ["METHODS", "initial_state", "simulate"]
+if TYPE_CHECKING:  # xarray (and through it pandas, pint's and Dask's duck-array checks) loads on use
+    import xarray as xr
+
+__all__ = ["METHODS", "SimulationArrays", "initial_state", "simulate", "simulate_arrays"]
 
 
 def initial_state(plant: Plant, q_f: float = 1e-7, q_theta: float = 0.0) -> np.ndarray:
@@ -69,6 +74,60 @@ def _validate(x0, n_state: int, t_end: float, n_save: int) -> np.ndarray:
     if isinstance(n_save, bool) or not isinstance(n_save, int | np.integer) or n_save < 2:
         raise ParameterError(f"n_save = {n_save!r} must be an integer >= 2.")
     return x0
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationArrays:
+    """The variables of one closed-loop run as numpy arrays, before any Dataset is built.
+
+    What :func:`simulate` returns as an :class:`xarray.Dataset`, held as plain arrays:
+    building the Dataset imports xarray and pandas (and xarray's checks for Dask and pint
+    arrays), which costs more than a short run itself. ``run["q_f"]`` is the ``(time, mode)``
+    array of the variable ``q_f``; :meth:`to_dataset` gives the Dataset of :func:`simulate`.
+
+    Attributes
+    ----------
+    data : Mapping
+        Name -> ``(dims, values, attrs)`` of the data variables (the variables of :func:`simulate`).
+    coords : Mapping
+        Name -> ``(dim, values, attrs)`` of the coordinates ``time`` [s] and ``mode``.
+    attrs : Mapping
+        The attributes of :func:`simulate`'s Dataset (plant, controller, solver, status, ...).
+    """
+
+    data: Any
+    coords: Any
+    attrs: Any = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("data", "coords", "attrs"):
+            object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The values of data variable or coordinate ``name``."""
+        if name in self.data:
+            return self.data[name][1]
+        if name in self.coords:
+            return self.coords[name][1]
+        raise KeyError(f"{name!r} is not a variable of the run; it has "
+                       f"{sorted(self.data) + sorted(self.coords)}.")
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.data or name in self.coords
+
+    def assign_attrs(self, **attrs: Any) -> SimulationArrays:
+        """A copy with ``attrs`` updated (as :meth:`xarray.Dataset.assign_attrs`)."""
+        return SimulationArrays(self.data, self.coords, {**self.attrs, **attrs})
+
+    def to_dataset(self) -> xr.Dataset:
+        """The run as the :class:`xarray.Dataset` of :func:`simulate`.
+
+        Returns
+        -------
+        xarray.Dataset
+            Data variables, coordinates and attributes of this run.
+        """
+        return dataset(dict(self.data), dict(self.coords), dict(self.attrs))
 
 
 def simulate(
@@ -119,6 +178,55 @@ def simulate(
         solver, tolerances, status, message and package version; ``t_final_s`` is
         the last saved sample, ``t_stop_s`` the time the integrator stopped. A
         diverged run keeps the samples it reached (no NaN).
+
+    See Also
+    --------
+    simulate_arrays : the same run as numpy arrays (no xarray import, no Dataset).
+    """
+    return simulate_arrays(plant, controller, x0, t_end, options=options, method=method, rtol=rtol,
+                           atol=atol, n_save=n_save, bound=bound, max_steps=max_steps).to_dataset()
+
+
+def simulate_arrays(
+    plant: Plant,
+    controller: Controller,
+    x0: np.ndarray,
+    t_end: float,
+    *,
+    options: SolverOptions | None = None,
+    method: str | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    n_save: int = 2001,
+    bound: float | None = None,
+    max_steps: int | None = None,
+) -> SimulationArrays:
+    """The run of :func:`simulate` as numpy arrays, without building a Dataset.
+
+    Parameters
+    ----------
+    plant : Plant or HubBeamModel
+        The plant (its own device, N and theory); the controller may have been
+        designed on a different model (robustness, spillover).
+    controller : Controller
+        Controlled Lagrangian, PD or LQR (:mod:`microbeam.control`).
+    x0 : array_like
+        ``(2(N+1),)`` initial state in plant coordinates [m, rad, m/s, rad/s].
+    t_end : float
+        Horizon [s].
+    options : SolverOptions, optional
+        Method, tolerances (nondimensional units of :class:`~microbeam.scaling.Scales`),
+        step budget and divergence bound (status ``"diverged"``); default
+        :data:`~microbeam.integrate.DEFAULT_OPTIONS`.
+    method, rtol, atol, bound, max_steps : optional
+        Overrides of ``options`` (:class:`~microbeam.integrate.SolverOptions`).
+    n_save : int
+        Number of equally spaced output times in [0, t_end].
+
+    Returns
+    -------
+    SimulationArrays
+        The variables, coordinates and attributes of :func:`simulate`'s Dataset.
     """
     p = as_plant(plant)
     model = p.model
@@ -133,18 +241,19 @@ def simulate(
     s_save = np.linspace(0.0, s_end, int(n_save))
     run = run_method(loop.system, sc.to_nondim(x0), s_end, s_save, opts)
     y = run.y_save[: run.n_valid]
+    t_nd = run.t_save[: run.n_valid]
     x = sc.to_si(y)
-    q, qd = x[:, :n], x[:, n:]
+    q, qd = np.ascontiguousarray(x[:, :n]), np.ascontiguousarray(x[:, n:])
     tau = law.torque(q, qd)
     # accelerations from the integrated vector field itself (compiled, one pass over the samples)
-    ydot, _ = state_derivatives(loop.system, run.t_save[: run.n_valid], y)
+    ydot, _ = state_derivatives(loop.system, t_nd, y)
     qdd = ydot[:, n:] * (sc.state[n:] / sc.time)
     pm = embed_coordinates(controller.model.n_modes, p.n_modes)
     qc, qdc, qddc = q @ pm.T, qd @ pm.T, qdd @ pm.T
     energy = controller.energy(qc, qdc)
     gq, gv = controller.energy_gradient(qc, qdc)
-    rate = np.sum(gq * qdc, axis=-1) + np.sum(gv * qddc, axis=-1)
-    time = run.t_save[: run.n_valid] * sc.time
+    rate = np.einsum("...i,...i->...", gq, qdc) + np.einsum("...i,...i->...", gv, qddc)
+    time = t_nd * sc.time
     data = {
         "q_f": (("time", "mode"), q[:, :-1], {"units": "m", "long_name": "modal deflection q_f"}),
         "q_theta": ("time", q[:, -1], {"units": "rad", "long_name": "hub angle q_theta"}),
@@ -189,7 +298,7 @@ def simulate(
     coords = {"time": ("time", time, {"units": "s", "long_name": "time"}),
               "mode": ("mode", np.arange(1, p.n_modes + 1),
                        {"units": "1", "long_name": "mode number r of the assumed modes (eq. 3)"})}
-    return dataset(data, coords, attrs)
+    return SimulationArrays(data, coords, attrs)
 
 
 def dataset(data: dict, coords: dict, attrs: dict) -> xr.Dataset:
@@ -214,6 +323,8 @@ def dataset(data: dict, coords: dict, attrs: dict) -> xr.Dataset:
     xarray.Dataset
         The dataset.
     """
+    import xarray as xr
+
     try:
         import pandas as pd
         from xarray.indexes import PandasIndex

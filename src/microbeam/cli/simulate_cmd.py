@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from microbeam.cli.common import (
@@ -228,7 +229,9 @@ def simulate_cmd(
                                             nonlinearity=nonlinearity))
     from microbeam import simulate as simulation  # looked up at call time (tests interrupt it)
 
-    ds = simulation.simulate(plant, ctrl, initial_state(plant, q_f=q_f0), t_end, options=opts)
+    # the Dataset (xarray, pandas) is built only when it is written or drawn
+    run_fn = simulation.simulate if out is not None or plot is not None else simulation.simulate_arrays
+    ds = run_fn(plant, ctrl, initial_state(plant, q_f=q_f0), t_end, options=opts)
     diagnosis = _diverged_message(ds, plant, ctrl, q_f0)
     if diagnosis is not None:
         ds = ds.assign_attrs(message=diagnosis)
@@ -240,7 +243,8 @@ def simulate_cmd(
         title = f"{ctrl.name} controller, N = {plant.n_modes}" + (f", {on}" if on else "")
         fig = plot_response(ds, title=title)
     written = write_outputs(ds, out, fig, plot)
-    e = ds.energy.values
+    e = np.asarray(ds["energy"])
+    q_f, q_theta = np.asarray(ds["q_f"]), np.asarray(ds["q_theta"])
     summary = {
         "status": ds.attrs["status"],
         "message": ds.attrs["message"],
@@ -252,10 +256,10 @@ def simulate_cmd(
         "design_nonlinearity": design.nonlinearity,
         "t_final_s": ds.attrs["t_final_s"],
         "t_stop_s": ds.attrs["t_stop_s"],
-        "q_f_final_m": float(ds.q_f.isel(time=-1, mode=0)),
-        "q_f_peak_m": float(abs(ds.q_f.isel(mode=0)).max()),
-        "q_theta_final_rad": float(ds.q_theta.isel(time=-1)),
-        "tau_peak_N_m": float(abs(ds.tau).max()),
+        "q_f_final_m": float(q_f[-1, 0]),
+        "q_f_peak_m": float(np.abs(q_f[:, 0]).max()),
+        "q_theta_final_rad": float(q_theta[-1]),
+        "tau_peak_N_m": float(np.abs(np.asarray(ds["tau"])).max()),
         "energy_ratio": float(e[-1] / e[0]) if e[0] != 0 else None,
         "n_accepted": ds.attrs["n_accepted"],
         **written,

@@ -23,6 +23,7 @@ then an array over the batch and every method broadcasts (the sweeps and maps us
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -35,6 +36,16 @@ from microbeam.feedback import FeedbackLaw, embed_coordinates
 from microbeam.model.assembly import HubBeamModel
 
 __all__ = ["ControlledLagrangian", "ShapedEnergyLaw", "design_controlled_lagrangian"]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _row_times(v: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``v^T M`` over the last axes, ``(..., n) x (..., n, n) -> (..., n)`` (one BLAS call for one M)."""
+    return v @ m if m.ndim == 2 else (v[..., None, :] @ m)[..., 0, :]
 
 
 class ShapedEnergyLaw:
@@ -62,7 +73,7 @@ class ShapedEnergyLaw:
             T-hat, shape ``(...)``.
         """
         qdot = self._coords(qdot)
-        return 0.5 * np.einsum("...i,...ij,...j->...", qdot, self.m_hat, qdot)
+        return 0.5 * np.einsum("...i,...i->...", _row_times(qdot, self.m_hat), qdot)
 
     @filldoc
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -89,7 +100,7 @@ class ShapedEnergyLaw:
             ``(dE/dq, dE/dqdot)``, each ``(..., N+1)``.
         """
         qdot = self._coords(qdot)
-        return self.potential_gradient(q), np.einsum("...i,...ij->...j", qdot, self.m_hat)
+        return self.potential_gradient(q), _row_times(qdot, self.m_hat)
 
     @filldoc
     def energy_rate(self, qdot: np.ndarray) -> np.ndarray:
@@ -150,36 +161,36 @@ class ControlledLagrangian(ShapedEnergyLaw, Batched):
     target_angle: float = 0.0
     name: str = field(default="cl", init=False)
 
-    # Derived constants ---------------------------------------------------------------------
-    @property
+    # Derived constants (computed once per controller: the object is frozen) ------------------
+    @cached_property
     def minv_hat(self) -> np.ndarray:
         """``M-hat^-1 = [[a1, a2], [a2, a3]]`` of eq. (10)."""
         g = self.gains_si
         a1, a2, a3 = np.broadcast_arrays(g.a1, g.a2, g.a3)
-        return np.stack([np.stack([a1, a2], -1), np.stack([a2, a3], -1)], -2)
+        return _frozen(np.stack([np.stack([a1, a2], -1), np.stack([a2, a3], -1)], -2))
 
-    @property
+    @cached_property
     def m_hat(self) -> np.ndarray:
         """The shaped mass matrix ``M-hat`` (inverse of eq. 10) [kg, kg m, kg m^2]."""
-        return np.linalg.inv(self.minv_hat)
+        return _frozen(np.linalg.inv(self.minv_hat))
 
-    @property
+    @cached_property
     def D(self) -> float:
         """``D = m11 a1 + m12 a2`` [-], the denominator of eqs. (11) and (19)."""
         m, g = self.model.mass_matrix, self.gains_si
         return scalar_or_array(m[..., 0, 0] * g.a1 + m[..., 0, 1] * g.a2)
 
-    @property
+    @cached_property
     def c(self) -> float:
         """``c = (m11 a2 + m12 a3) / D`` [rad/m]: the argument of F in eq. (11) is ``q_theta - c q_f``."""
         m, g = self.model.mass_matrix, self.gains_si
         return scalar_or_array((m[..., 0, 0] * g.a2 + m[..., 0, 1] * g.a3) / self.D)
 
-    @property
+    @cached_property
     def w_hat(self) -> np.ndarray:
         """Shaped control bundle ``W-hat = M-hat M^-1 W = (P_qf, P_qtheta)`` of eq. (12)."""
         minv_w = np.linalg.solve(self.model.mass_matrix, np.array([0.0, 1.0]))
-        return np.einsum("...ij,...j->...i", self.m_hat, minv_w)
+        return _frozen(np.einsum("...ij,...j->...i", self.m_hat, minv_w))
 
     def _coords(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(x, dtype=float)

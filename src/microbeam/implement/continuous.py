@@ -26,7 +26,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from microbeam.closed_loop import Controller, nondim_system
 from microbeam.errors import ParameterError
@@ -34,6 +33,7 @@ from microbeam.feedback import FeedbackLaw
 from microbeam.integrate import PolySystem
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
+from microbeam.roots import brentq
 from microbeam.scaling import Scales
 
 __all__ = ["DelayMargin", "LinearLoop", "delay_margin", "design_loop", "linear_loop"]

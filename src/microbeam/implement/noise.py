@@ -27,7 +27,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.stats import norm
 
 from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
@@ -288,6 +287,8 @@ def monte_carlo_rms(
             tip2[i] = np.mean((ys[n_burn:-1] @ tip) ** 2)
             tau2[i] = np.mean((ucmd[n_burn:] * setup.law_torque_unit) ** 2)
             advance(1)
+    from scipy.stats import norm  # scipy.stats (and scipy.optimize) load only for the interval
+
     z = float(norm.ppf(0.5 + level / 2))
 
     def interval(x):

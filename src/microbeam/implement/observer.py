@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import control as ct
 from microbeam.errors import ParameterError
 
 __all__ = ["Observer", "check_detectable", "continuous_kalman_gain", "kalman_gain", "luenberger_gain"]
@@ -97,6 +96,8 @@ def kalman_gain(
         ``L (n, n_y)`` with ``xh[k+1] = Phi xh + ... + L (y - C xh)``, and the predicted-error
         covariance ``P (n, n)``.
     """
+    import control as ct  # python-control (and scipy.signal) load only when an observer is designed
+
     L, P, _ = ct.dlqe(phi, np.asarray(gamma, dtype=float)[:, None], c, np.array([[q]]), np.diag(r))
     return np.asarray(L), np.asarray(P)
 
@@ -124,6 +125,8 @@ def continuous_kalman_gain(
     numpy.ndarray
         ``(n, n_y)`` gain of ``xh' = A xh + B u + L (y - C xh)``.
     """
+    import control as ct
+
     L, _, _ = ct.lqe(a, np.asarray(b, dtype=float)[:, None], c, np.array([[q]]), np.diag(r))
     return np.asarray(L)
 
@@ -156,6 +159,8 @@ def luenberger_gain(phi: np.ndarray, c: np.ndarray, poles: np.ndarray) -> np.nda
             "the redundant sensor (e.g. sensors 'hub,tip') or use the Kalman observer."
         )
     try:
+        import control as ct
+
         return np.asarray(ct.place(phi.T, c.T, poles)).T
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ParameterError(

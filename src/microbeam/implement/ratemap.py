@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 from numpy.typing import ArrayLike
 
 from microbeam.closed_loop import Controller
@@ -24,6 +24,9 @@ from microbeam.implement.rates import min_sample_rate, spectral_radii
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 from microbeam.progress import progress_bar
+
+if TYPE_CHECKING:  # xarray loads when the map is built
+    import xarray as xr
 
 __all__ = ["rate_map"]
 
@@ -97,6 +100,8 @@ def rate_map(
         if delay_unit == "s"
         else {"units": "1", "long_name": "computation delay in samples D"}
     )
+    import xarray as xr
+
     return xr.Dataset(
         {
             "spectral_radius": (

@@ -34,7 +34,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
@@ -46,6 +45,7 @@ from microbeam.implement.sampling import sample, spectral_radius, state_feedback
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 from microbeam.progress import progress_bar
+from microbeam.roots import brentq
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

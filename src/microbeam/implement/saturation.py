@@ -23,9 +23,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq, minimize
 
 from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
@@ -35,10 +33,12 @@ from microbeam.implement.implementation import Implementation
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 from microbeam.progress import progress_bar
+from microbeam.roots import brentq
 from microbeam.scaling import Scales
 from microbeam.simulate import initial_state
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # xarray and scipy.optimize load when they are used
+    import xarray as xr
     from matplotlib.axes import Axes
 
 __all__ = ["LevelSet", "SaturationRegion", "lyapunov_level", "saturation_region"]
@@ -121,6 +121,8 @@ def lyapunov_level(controller: Controller, tau_max: float) -> LevelSet:
     u = tau_max / tq
     c_quad = u**2 / (2 * float(k @ hk))
     start = ref + u * hk / float(k @ hk)
+    from scipy.optimize import minimize
+
     best = minimize(
         energy,
         start,
@@ -284,6 +286,8 @@ def saturation_region(
                 peak[i, j] = float(np.nanmax(np.abs(res.dataset.tau_command.values)))
                 advance(1)
     dims = ("q_f0", "q_theta0")
+    import xarray as xr
+
     ds = xr.Dataset(
         {
             "converged": (

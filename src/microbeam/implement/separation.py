@@ -17,7 +17,6 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import brentq
 
 from microbeam.closed_loop import Controller, check_design_pair
 from microbeam.docstrings import filldoc
@@ -29,6 +28,7 @@ from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.progress import progress_bar
 from microbeam.robustness import critical_perturbations
 from microbeam.robustness.ranges import check_delta_range
+from microbeam.roots import brentq
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from microbeam import __version__
 from microbeam.closed_loop import Controller
@@ -23,7 +22,8 @@ from microbeam.implement.loop import DigitalLoop
 from microbeam.integrate import Status
 from microbeam.model.plant import Plant
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # xarray loads when a dataset is built
+    import xarray as xr
     from matplotlib.figure import Figure
 
 __all__ = ["HybridResult", "hybrid_dataset"]
@@ -211,4 +211,6 @@ def hybrid_dataset(
         "status": status.outcome,
         "message": message,
     }
+    import xarray as xr
+
     return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -25,10 +25,10 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
+from microbeam.roots import brentq
 
 __all__ = [
     "MAX_MODES",

@@ -8,14 +8,13 @@ the result (docs/gains.md has the table).
 
 from __future__ import annotations
 
-from scipy.optimize import brentq
-
 from microbeam.control.gains import Gains
 from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.docstrings import filldoc
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.robustness.critical import critical_perturbations
+from microbeam.roots import brentq
 
 __all__ = ["calibrate_default_gains", "critical_lower_length"]
 

@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from microbeam.closed_loop import Controller, check_design_pair, linearize
 from microbeam.control.lagrangian import ControlledLagrangian
@@ -29,6 +28,7 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.robustness.paper_condition import paper_condition
 from microbeam.robustness.ranges import check_delta_range
+from microbeam.roots import brentq
 
 __all__ = [
     "MARGINAL_TOL",

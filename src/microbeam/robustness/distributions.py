@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 from microbeam.errors import ParameterError
 from microbeam.model.params import PARAMETER_NAMES
@@ -127,6 +126,7 @@ class Normal(_RelativeChange):
         sd, mean = _finite("normal sd", self.sd), _finite("normal mean", self.mean)
         if sd <= 0:
             raise ParameterError(f"normal sd = {sd!r} must be > 0; e.g. normal:0.02.")
+        from scipy import stats  # loaded on use (it imports scipy.optimize)
         if stats.norm.cdf((_DELTA_MIN - mean) / sd) > 1e-9:
             raise ParameterError(
                 f"normal:{mean:g}:{sd:g} puts probability {stats.norm.cdf((_DELTA_MIN - mean) / sd):.2g} "
@@ -170,6 +170,7 @@ class TruncatedNormal(_RelativeChange):
         check_delta_range((lo, hi), name="truncnormal bounds (lo, hi)", around_zero=False,
                           example="truncnormal:0.05:-0.1:0.1")
         a, b = (lo - mean) / sd, (hi - mean) / sd
+        from scipy import stats  # loaded on use (it imports scipy.optimize)
         if stats.norm.cdf(b) - stats.norm.cdf(a) < 1e-12:
             raise ParameterError(
                 f"truncnormal:{mean:g}:{sd:g}:{lo:g}:{hi:g} keeps almost no mass of the normal in "
@@ -180,6 +181,7 @@ class TruncatedNormal(_RelativeChange):
     def _draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
         # inverse-CDF method of scipy's truncnorm: every draw lies in [lo, hi]
         a, b = (self.lo - self.mean) / self.sd, (self.hi - self.mean) / self.sd
+        from scipy import stats  # loaded on use (it imports scipy.optimize)
         return stats.truncnorm.rvs(a, b, loc=self.mean, scale=self.sd, size=n, random_state=rng)
 
     def __str__(self) -> str:
@@ -292,6 +294,7 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
         ``(lo, hi)`` within [0, 1].
     """
     _check_counts(k, n, confidence)
+    from scipy import stats  # loaded on use (it imports scipy.optimize)
     z = float(stats.norm.ppf(0.5 * (1 + confidence)))
     p = k / n
     den = 1 + z**2 / n
@@ -321,6 +324,7 @@ def clopper_pearson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[
     """
     _check_counts(k, n, confidence)
     a = 1 - confidence
+    from scipy import stats  # loaded on use (it imports scipy.optimize)
     lo = 0.0 if k == 0 else float(stats.beta.ppf(a / 2, k, n - k + 1))
     hi = 1.0 if k == n else float(stats.beta.ppf(1 - a / 2, k + 1, n - k))
     return lo, hi

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from microbeam.closed_loop import linearize
 from microbeam.control.certificate import check_gains
@@ -33,6 +33,9 @@ from microbeam.model.plant import check_uncertain_parameter
 from microbeam.progress import progress_bar
 from microbeam.robustness.critical import nearest_crossings, perturbed_plant
 from microbeam.robustness.ranges import check_delta_range
+
+if TYPE_CHECKING:  # xarray loads when a dataset is built
+    import xarray as xr
 
 __all__ = ["stability_map"]
 
@@ -168,6 +171,8 @@ def stability_map(
         "nominal_max_real": (dims, crit["nom"], {**units, "long_name": "largest real part / omega_1 at "
                                                  "delta = 0"}),
     }
+    import xarray as xr
+
     return xr.Dataset(
         data,
         coords={ax0: (ax0, v0, {"units": "1", "long_name": f"normalised gain {ax0}"}),

@@ -22,9 +22,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from microbeam.closed_loop import Controller, linearize
 from microbeam.display import HtmlRepr
@@ -36,6 +36,9 @@ from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.progress import progress_bar
 from microbeam.robustness.confirm import NonlinearCheck, choose_samples, confirm_nonlinear
 from microbeam.robustness.distributions import INTERVALS, Distribution, Normal, TruncatedNormal, Uniform
+
+if TYPE_CHECKING:  # xarray loads when a dataset is built
+    import xarray as xr
 
 __all__ = ["MonteCarloResult", "monte_carlo"]
 
@@ -157,6 +160,8 @@ class MonteCarloResult(HtmlRepr):
                                                       "long_name": "largest closed-loop real part"})
         data["stable"] = ("sample", self.stable, {"units": "1", "long_name": "max_real < 0"})
         sample = ("sample", np.arange(self.n_samples), {"units": "1", "long_name": "sample index"})
+        import xarray as xr
+
         return xr.Dataset(data, coords={"sample": sample},
                           attrs={"seed": self.seed, "n_modes": self.n_modes,
                                  "probability_stable": self.probability,

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from microbeam.closed_loop import Controller, linearize
 from microbeam.docstrings import filldoc
@@ -28,6 +28,9 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.robustness.critical import CriticalPerturbation, critical_perturbations
 from microbeam.simulate import initial_state, simulate
+
+if TYPE_CHECKING:  # xarray loads when a dataset is built
+    import xarray as xr
 
 __all__ = ["SpilloverCase", "SpilloverResult", "WorstCaseResponse", "spillover"]
 

@@ -14,7 +14,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from microbeam.control.gains import require_one_mode
 from microbeam.control.lagrangian import ControlledLagrangian
@@ -23,6 +22,7 @@ from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.robustness.ranges import check_delta_range
+from microbeam.roots import brentq
 
 __all__ = ["UndampedLineMode", "undamped_line_deltas", "undamped_line_residual"]
 
