@@ -1,6 +1,7 @@
 """Run a sweep into its store: in-process (default) or on Dask distributed workers.
 
-* **In-process**: the pending chunks are evaluated one after the other; inside each,
+* **In-process**: the pending chunks are evaluated one after the other, each while the
+  one before is written and committed (a background thread); inside each,
   :func:`~microbeam.integrate.integrate_batch` spreads the lanes over ``workers`` Numba
   threads.
 * **Local cluster** (``cluster="local:N"``): a :class:`distributed.LocalCluster` with
@@ -27,7 +28,8 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator
-from contextlib import ExitStack, contextmanager
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack, closing, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -161,10 +163,31 @@ def _check_workers(workers: int | None) -> int | None:
 # ------------------------------------------------------------------------------------------
 
 
-def _in_process(spec: SweepSpec, chunks: list[int]) -> Iterator[ChunkResult]:
-    """Evaluate ``chunks`` one after the other in this process."""
-    for i in chunks:
-        yield evaluate_chunk(spec, i)
+def _in_process(spec: SweepSpec, chunks: list[int], workers: int | None) -> Iterator[ChunkResult]:
+    """Evaluate ``chunks`` in order in this process, each one while the one before is committed.
+
+    One background thread evaluates chunk ``k + 1`` (the engine's compiled tasks release the
+    GIL) while the caller writes and commits chunk ``k``, so the commit no longer leaves the
+    cores idle; at most two chunks' outputs are held. Closing the generator (an error or
+    Ctrl-C in the caller) cancels what has not started and waits for the chunk in flight, so
+    no evaluation outlives the call.
+    """
+    if not chunks:
+        return
+
+    def work(i: int) -> ChunkResult:
+        with _numba_threads(workers):  # Numba's thread count is per thread
+            return evaluate_chunk(spec, i)
+
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="microbeam-sweep")
+    try:
+        ahead = pool.submit(work, chunks[0])
+        for k in range(len(chunks)):
+            res = ahead.result()
+            ahead = pool.submit(work, chunks[k + 1]) if k + 1 < len(chunks) else None
+            yield res
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 @contextmanager
@@ -276,8 +299,8 @@ def run_sweep(
 
             try:
                 if pending and not distributed:
-                    with _numba_threads(workers):
-                        consume(_in_process(spec, pending))
+                    with _numba_threads(workers), closing(_in_process(spec, pending, workers)) as results:
+                        consume(results)
                 elif pending:
                     if client is None:
                         client = stack.enter_context(dask_client(n_local, None))
