@@ -16,7 +16,7 @@ Usage::
     PYTHONPATH=/path/to/other/checkout/src python benchmarks/bench_simulate.py   # another version
 
 (``arrays`` is skipped where the checkout has no ``simulate_arrays``.) Times are
-milliseconds of wall time on one thread; the load average at the start is printed.
+milliseconds of wall time and of process CPU time (one thread); the load average is printed.
 """
 
 from __future__ import annotations
@@ -67,22 +67,27 @@ def main(argv: list[str] | None = None) -> int:
     for f in cases.values():  # compile / load the kernels, warm the caches
         f()
     times = {k: [] for k in cases}
+    cpu = {k: [] for k in cases}
     for _ in range(a.reps):
         for k, f in cases.items():
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             f()
             times[k].append(time.perf_counter() - t0)
-    print(f"load average {os.getloadavg()[0]:.2f}; {a.reps} interleaved rounds, median [ms]")
-    res = {"load_average": os.getloadavg(), "median_ms": {}}
-    for k, v in times.items():
-        res["median_ms"][k] = 1e3 * statistics.median(v)
-        print(f"  {k:16s} {res['median_ms'][k]:8.3f}")
+            cpu[k].append(time.process_time() - c0)
+    print(f"load average {os.getloadavg()[0]:.2f}; {a.reps} interleaved rounds, median [ms] "
+          f"(wall, and CPU of the process: on a loaded machine CPU is the fairer figure)")
+    res = {"load_average": os.getloadavg(), "median_ms": {}, "median_cpu_ms": {}}
+    for k in cases:
+        res["median_ms"][k] = 1e3 * statistics.median(times[k])
+        res["median_cpu_ms"][k] = 1e3 * statistics.median(cpu[k])
+        print(f"  {k:16s} wall {res['median_ms'][k]:8.3f}  cpu {res['median_cpu_ms'][k]:8.3f}")
     for n in a.modes:
-        kern = res["median_ms"][f"N={n} kernel"]
+        kern = res["median_cpu_ms"][f"N={n} kernel"]
         for what in ("arrays", "simulate"):
             key = f"N={n} {what}"
-            if key in res["median_ms"]:
-                print(f"  N={n} {what} overhead over the kernel: {res['median_ms'][key] - kern:.3f} ms")
+            if key in res["median_cpu_ms"]:
+                print(f"  N={n} {what} CPU overhead over the kernel: "
+                      f"{res['median_cpu_ms'][key] - kern:.3f} ms")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(res, f, indent=1)
