@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from microbeam.closed_loop import Controller, linearize
 from microbeam.docstrings import filldoc
@@ -31,6 +31,9 @@ from microbeam.record import Record, quantity
 from microbeam.robustness.critical import CriticalPerturbation, critical_perturbations
 from microbeam.simulate import initial_state, simulate
 from microbeam.verdict import envelope_ratio, nonlinear_stable
+
+if TYPE_CHECKING:  # xarray loads when a dataset is built
+    import xarray as xr
 
 __all__ = ["SpilloverCase", "SpilloverResult", "WorstCaseResponse", "spillover"]
 
