@@ -21,6 +21,7 @@ _LAZY = {
     "TuneObjective": "tune.objective",
     "ParetoFront": "tune.front", "pareto_front": "tune.front", "TuneResult": "tune.result",
     "DesignComparison": "nmode.compare", "compare_designs": "nmode.compare",
+    "StabilityMargins": "margins", "stability_margins": "margins",
 }
 
 
@@ -50,6 +51,7 @@ __all__ = [
     "NModeControlledLagrangian",
     "NModeGains",
     "ParetoFront",
+    "StabilityMargins",
     "TuneObjective",
     "TuneResult",
     "UncertaintySet",
@@ -65,4 +67,5 @@ __all__ = [
     "pareto_front",
     "parse_uncertainty",
     "shaped_hessian",
+    "stability_margins",
 ]
