@@ -116,6 +116,17 @@ def test_a_diverging_run_exits_4(run, one_line_error):
     assert "diverged" in err
 
 
+def test_a_saturated_run_is_not_converged_and_exits_4(run, one_line_error):
+    # issue 20: a stable sampled loop whose torque sits on the limit grows its energy; never "success"
+    code, out, err = run("implement", "--fs", "2e6", "--tau-max", "1e-13", "--t-end", "1e-3", "--json")
+    assert code == 4
+    d = json.loads(out)
+    assert d["stable"] is True and d["status"] == "not_converged"
+    assert d["saturated_fraction"] > 0.5 and d["energy_ratio"] > 1.0
+    one_line_error(err)
+    assert "not_converged" in err and "saturated" in err
+
+
 @pytest.mark.parametrize(
     ("args", "fragment"),
     [

@@ -78,7 +78,9 @@ def test_an_unstable_rate_grows_to_a_limit_cycle_or_the_bound(model, ctrl):
     assert res.status == "diverged" and "unstable" in res.dataset.attrs["message"]
     assert res.dataset.time.values[-1] < 5e-3
     free = simulate_hybrid(model, ctrl, Implementation(1e5), x0, 1e-2).dataset
-    assert free.attrs["status"] == "success" and 1.0 < np.abs(free.q_f.values).max() / 3e-6 < 2.0
+    # the limit cycle reaches t_end, but it is not a success: the energy grew (issue 20)
+    assert free.attrs["status"] == "not_converged" and "energy grew" in free.attrs["message"]
+    assert 1.0 < np.abs(free.q_f.values).max() / 3e-6 < 2.0
 
 
 def test_result_summary_and_figure(model, ctrl, state_2mhz):

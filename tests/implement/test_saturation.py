@@ -50,3 +50,16 @@ def test_saturation_region_refuses_bad_input(model, ctrl, state_2mhz):
         saturation_region(model, ctrl, impl, [])
     with pytest.raises(ParameterError, match=r"tau_max = -1\.0 must be a finite torque > 0"):
         lyapunov_level(ctrl, -1.0)
+
+
+def test_convergence_rule_on_exact_records():
+    from microbeam.implement.trajectory import convergence
+
+    ok, reason, m = convergence(np.array([2.0, 1.0, 0.5]), np.array([1.0, -1.0, np.nan]), 2.0)
+    assert ok and reason == "" and m == {"energy_ratio": 0.25, "saturated_fraction": 0.0}
+    ok, reason, m = convergence(np.array([1.0, 3.0]), np.array([0.1, 0.1]), None)
+    assert not ok and "energy grew x3" in reason and m["saturated_fraction"] == 0.0
+    ok, reason, m = convergence(np.array([1.0, 0.1]), np.array([5.0, 5.0, 0.1, np.nan]), 1.0)
+    assert not ok and "saturated at 66.7 %" in reason and m["energy_ratio"] == pytest.approx(0.1)
+    ok, _, m = convergence(np.array([0.0, 1.0]), np.array([0.0]), None)
+    assert ok and m["energy_ratio"] is None

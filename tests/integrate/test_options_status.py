@@ -117,7 +117,7 @@ def test_options_and_keyword_overrides_are_the_same_integration():
 # ------------------------------------------------------------------------------------------------
 def test_status_codes_labels_and_outcomes():
     assert Status.labels() == {-2: "not_computed", -1: "skipped_invalid_gains", 0: "success", 1: "diverged",
-                               2: "max_steps", 3: "step_underflow", 4: "nonfinite"}
+                               2: "max_steps", 3: "step_underflow", 4: "nonfinite", 5: "not_converged"}
     assert [s.outcome for s in (Status.SUCCESS, Status.DIVERGED, Status.NONFINITE, Status.MAX_STEPS)] == [
         "success", "diverged", "diverged", "max_steps"]
     assert Status.NONFINITE.label == "nonfinite" and Status.NONFINITE.diverged
@@ -138,6 +138,7 @@ def test_status_messages_say_what_to_do():
     assert "non-finite value" in Status.NONFINITE.message(1.0, 2.0)
     assert "violate eq. (26)" in Status.SKIPPED.message(0, 0)
     assert "resume the sweep" in Status.NOT_COMPUTED.message(0, 0)
+    assert "did not approach the set point" in Status.NOT_CONVERGED.message(1.0, 1.0)
 
 
 # ------------------------------------------------------------------------------------------------

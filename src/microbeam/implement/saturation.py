@@ -280,7 +280,9 @@ def saturation_region(
                 res = simulate_hybrid(p, controller, impl, x0, t_end, substeps=substeps)
                 e = res.dataset.energy.values
                 ratio[i, j] = e[-1] / e[0] if e[0] > 0 else 0.0
-                conv[i, j] = res.status == "success" and ratio[i, j] <= tol
+                # the map's own rule (E-hat ratio, no divergence), not the run's status: a run saturated
+                # most of the time is "not_converged" even when its energy still fell below tol
+                conv[i, j] = res.status != "diverged" and ratio[i, j] <= tol
                 peak[i, j] = float(np.nanmax(np.abs(res.dataset.tau_command.values)))
                 advance(1)
     dims = ("q_f0", "q_theta0")

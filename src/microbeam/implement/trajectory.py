@@ -26,7 +26,47 @@ from microbeam.model.plant import Plant
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["HybridResult", "hybrid_dataset"]
+__all__ = ["ENERGY_GROWTH_LIMIT", "SATURATION_SHARE_LIMIT", "HybridResult", "convergence", "hybrid_dataset"]
+
+#: A run that reached its horizon is ``not_converged`` when its final energy exceeds its initial
+#: energy times this (it did not approach the set point) ...
+ENERGY_GROWTH_LIMIT = 1.0
+#: ... or when the commanded torque exceeded ``tau_max`` at more than this share of the samples.
+SATURATION_SHARE_LIMIT = 0.5
+
+
+def convergence(energy: np.ndarray, tau_command: np.ndarray, tau_max: float | None) -> tuple[bool, str, dict]:
+    """Whether a run that reached its horizon approached its set point (docs/implement.md, "Outcomes").
+
+    Parameters
+    ----------
+    energy : numpy.ndarray
+        The controller's Lyapunov function at the samples [J] (E-hat of eq. 17 for the CL).
+    tau_command : numpy.ndarray
+        The law's torque at the samples before saturation [N m] (NaN entries ignored).
+    tau_max : float or None
+        Saturation level [N m]; None: unlimited.
+
+    Returns
+    -------
+    tuple
+        ``(converged, reason, measures)``: the reason is empty when converged; the measures are
+        ``energy_ratio`` (final / initial, None for a zero initial energy) and ``saturated_fraction``.
+    """
+    e = np.asarray(energy, dtype=float)
+    cmd = np.asarray(tau_command, dtype=float)
+    cmd = cmd[np.isfinite(cmd)]
+    ratio = float(e[-1] / e[0]) if e.size and e[0] != 0 and np.isfinite(e[-1]) else None
+    share = float(np.mean(np.abs(cmd) > tau_max)) if tau_max is not None and cmd.size else 0.0
+    reasons = []
+    if ratio is not None and not ratio <= ENERGY_GROWTH_LIMIT:
+        reasons.append(f"the energy grew x{ratio:.3g} over the run (it must not grow)")
+    if share > SATURATION_SHARE_LIMIT:
+        reasons.append(
+            f"the torque was saturated at {100 * share:.1f} % of the samples (limit "
+            f"{100 * SATURATION_SHARE_LIMIT:.0f} %)"
+        )
+    return not reasons, "; ".join(reasons), {"energy_ratio": ratio, "saturated_fraction": share}
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,7 +87,7 @@ class HybridResult:
 
     @property
     def status(self) -> str:
-        """``"success"`` or ``"diverged"``."""
+        """``"success"``, ``"diverged"`` or ``"not_converged"`` (:func:`convergence`)."""
         return self.dataset.attrs["status"]
 
     def to_dict(self) -> dict:
@@ -55,8 +95,7 @@ class HybridResult:
         ds = self.dataset
         cmd = ds.tau_command.values
         sent = ds.tau_sent.values
-        e = ds.energy.values
-        tau_max = self.impl.tau_max
+        _, _, measures = convergence(ds.energy.values, cmd, self.impl.tau_max)
         return {
             "status": self.status,
             "message": ds.attrs["message"],
@@ -64,16 +103,12 @@ class HybridResult:
             "t_final_s": float(ds.time.values[-1]),
             "tau_peak_N_m": float(np.nanmax(np.abs(cmd))) if np.any(np.isfinite(cmd)) else None,
             "tau_sent_peak_N_m": float(np.nanmax(np.abs(sent))) if np.any(np.isfinite(sent)) else None,
-            "saturated_fraction": (
-                float(np.mean(np.abs(cmd[np.isfinite(cmd)]) > tau_max))
-                if tau_max is not None and np.any(np.isfinite(cmd))
-                else 0.0
-            ),
+            "saturated_fraction": measures["saturated_fraction"],
             "q_f_peak_m": float(np.max(np.abs(ds.q_f.isel(mode=0).values))),
             "q_f_final_m": float(ds.q_f.isel(time=-1, mode=0)),
             "q_theta_final_rad": float(ds.q_theta.isel(time=-1)),
             "tip_final_m": float(ds.tip_deflection.isel(time=-1)),
-            "energy_ratio": float(e[-1] / e[0]) if e[0] != 0 else None,
+            "energy_ratio": measures["energy_ratio"],
             "substeps": int(ds.attrs["substeps"]),
             **self.impl.to_dict(),
         }
@@ -192,6 +227,14 @@ def hybrid_dataset(
         else f"stopped at sample {n_done} (t = {n_done / impl.rate_hz:.6g} s): the state left the bound; the "
         "sampled loop is unstable for this rate, delay or saturation"
     )
+    if status is Status.SUCCESS:
+        ok, reason, _ = convergence(data["energy"][1], data["tau_command"][1], impl.tau_max)
+        if not ok:
+            status = Status.NOT_CONVERGED
+            message = (
+                f"reached t_end = {t_end:g} s in {n_done} samples but did not approach the set point: "
+                f"{reason}; lower the gains, raise --tau-max or lengthen --t-end"
+            )
     attrs = {
         "title": "microbeam hybrid simulation (sampled controller, continuous plant)",
         "microbeam_version": __version__,

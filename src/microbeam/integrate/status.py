@@ -40,6 +40,8 @@ class Status(IntEnum):
     """The step size fell below ``1e-14 * max(1, |t|)``."""
     NONFINITE = 4
     """A NaN or inf appeared in the state, its derivative or the error estimate."""
+    NOT_CONVERGED = 5
+    """``t_end`` was reached but the run did not approach its set point (judged after the run)."""
 
     @property
     def label(self) -> str:
@@ -123,6 +125,12 @@ class Status(IntEnum):
                 "the state overflowed, so lower bound to catch the divergence earlier and check "
                 "the parameters."
             )
+        if self is Status.NOT_CONVERGED:
+            return (
+                f"The run reached t_end = {t_end:g} but did not approach the set point (its energy "
+                "grew, or the torque was saturated most of the time); lower the gains, raise the "
+                "torque limit, or lengthen the horizon."
+            )
         if self is Status.SKIPPED:
             return "Not integrated: the controller gains violate eq. (26) on the design model."
         return "Not computed yet: resume the sweep to compute it."
@@ -163,4 +171,5 @@ _LABELS = {
     Status.MAX_STEPS: "max_steps",
     Status.STEP_UNDERFLOW: "step_underflow",
     Status.NONFINITE: "nonfinite",
+    Status.NOT_CONVERGED: "not_converged",
 }
