@@ -22,6 +22,7 @@ _LAZY = {
     "ParetoFront": "tune.front", "pareto_front": "tune.front", "TuneResult": "tune.result",
     "DesignComparison": "nmode.compare", "compare_designs": "nmode.compare",
     "StabilityMargins": "margins", "stability_margins": "margins",
+    "BudgetComparison": "budget", "compare_at_equal_budget": "budget", "lqr_at_peak_torque": "budget",
 }
 
 
@@ -40,6 +41,7 @@ __all__ = [
     "GAIN_NAMES",
     "LQR",
     "PD",
+    "BudgetComparison",
     "Certificate",
     "Condition",
     "ControlledLagrangian",
@@ -58,12 +60,14 @@ __all__ = [
     "certify",
     "check_gains",
     "check_nmode_gains",
+    "compare_at_equal_budget",
     "compare_designs",
     "default_space",
     "design_controlled_lagrangian",
     "design_lqr",
     "design_nmode_controlled_lagrangian",
     "design_pd",
+    "lqr_at_peak_torque",
     "pareto_front",
     "parse_uncertainty",
     "shaped_hessian",
