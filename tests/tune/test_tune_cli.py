@@ -64,6 +64,17 @@ def test_tune_prints_the_certificate_and_the_closing_note(run):
     assert "Certificate over length=-0.1:0.1" in out and "vertices" in out and "local" in out
     assert "Closing note: the tuned gains are stable over the whole set" in " ".join(out.split())
     assert "nominal decay rate of 2363.88 1/s" in " ".join(out.split())
+    flat = " ".join(out.split())
+    assert "Certificate computed on: 1-mode plant" in flat and "one-mode model only" in flat
+    assert "Search: best found, not a proven optimum" in flat
+
+
+def test_tune_checks_hardware_constraints(run_json):
+    d = run_json("tune", "--uncertainty", "length=-0.05:0.05", *QUICK, "--min-disk-margin", "5",
+                 "--max-sample-rate", "1e8", "--delay-samples", "1")
+    assert d["constraints"]["min_disk_margin"]["holds"] is False and d["feasible"] is False
+    assert d["constraints"]["max_sample_rate"]["holds"] is True
+    assert d["objective"]["delay_samples"] == 1.0 and d["certified_on"]["n_modes"] == 1
 
 
 def test_tune_writes_the_pareto_figure_and_compares_designs_on_n_modes(run_json, tmp_path):

@@ -128,6 +128,26 @@ def tune_cmd(
         float | None,
         typer.Option("--max-gain", help="Constraint: largest nondimensional feedback gain max|kq|,|kv|."),
     ] = None,
+    min_disk_margin: Annotated[
+        float | None,
+        typer.Option(
+            "--min-disk-margin", help="Constraint: balanced disk margin at the plant input (checked)."
+        ),
+    ] = None,
+    min_delay_margin: Annotated[
+        float | None,
+        typer.Option("--min-delay-margin", help="Constraint: delay margin at the plant input [s] (checked)."),
+    ] = None,
+    max_sample_rate: Annotated[
+        float | None,
+        typer.Option(
+            "--max-sample-rate",
+            help="Constraint: sample-rate budget [Hz] for the minimum stable rate with --delay-samples.",
+        ),
+    ] = None,
+    delay_samples: Annotated[
+        float, typer.Option("--delay-samples", help="Computation delay [samples] of --max-sample-rate.")
+    ] = 0.0,
     bounds: Annotated[
         str | None,
         typer.Option(
@@ -168,6 +188,10 @@ def tune_cmd(
         initial_deflection=initial_deflection,
         min_damping_ratio=min_damping,
         max_feedback_gain=max_gain,
+        min_disk_margin=min_disk_margin,
+        min_delay_margin=min_delay_margin,
+        max_sample_rate=max_sample_rate,
+        delay_samples=delay_samples,
     )
     space = default_space("paper" if design_modes == 1 else "nmode").with_bounds(_bounds(bounds))
     theory = sc.theory or "paper"
@@ -300,3 +324,12 @@ def _print(res, out: dict) -> None:
             f"({'stable' if d['stable_on_set'] else 'unstable'} there)"
         )
     console.print(note + ".")
+    on = out["certified_on"]
+    console.print(
+        f"Certificate computed on: {on['n_modes']}-mode plant, kinetics {on['kinetics']}, nonlinearity "
+        f"{on['nonlinearity']} (linearised, continuous)" + (f"; {on['note']}" if on["note"] else "") + "."
+    )
+    console.print(f"Search: {out['optimality']}.")
+    for name, c in res.constraints.items():
+        if not c["holds"]:
+            console.print(f"[red]Constraint {name} FAILS[/red]: value {c['value']}, limit {c['limit']:g}.")

@@ -94,6 +94,16 @@ class TuneObjective:
     max_feedback_gain : float, optional
         Largest nondimensional feedback gain ``max |kq|, |kv|`` on the nominal plant (units of
         :class:`~microbeam.scaling.Scales`) [-].
+    min_disk_margin : float, optional
+        Smallest balanced disk margin at the plant input [-] (checked on the result,
+        :mod:`microbeam.control.tune.hardware`).
+    min_delay_margin : float, optional
+        Smallest delay margin at the plant input [s] (checked on the result).
+    max_sample_rate : float, optional
+        Sample-rate budget [Hz]: the minimum stable sample rate with ``delay_samples`` must not
+        exceed it (checked on the result).
+    delay_samples : float
+        Computation delay [samples] of that minimum rate (>= 0).
     """
 
     kind: str = "decay"
@@ -104,6 +114,10 @@ class TuneObjective:
     torque_periods: float = 3.0
     min_damping_ratio: float | None = None
     max_feedback_gain: float | None = None
+    min_disk_margin: float | None = None
+    min_delay_margin: float | None = None
+    max_sample_rate: float | None = None
+    delay_samples: float = 0.0
 
     def __post_init__(self) -> None:
         if self.kind not in OBJECTIVES:
@@ -124,6 +138,9 @@ class TuneObjective:
         _optional_positive("max_peak_torque", self.max_peak_torque)
         _optional_positive("torque_periods", self.torque_periods)
         _optional_positive("max_feedback_gain", self.max_feedback_gain)
+        for name in ("min_disk_margin", "min_delay_margin", "max_sample_rate"):
+            _optional_positive(name, getattr(self, name))
+        _optional_positive("delay_samples", self.delay_samples, allow_zero=True)
         d = float(self.initial_deflection)
         if not (math.isfinite(d) and d != 0.0):
             raise ParameterError(

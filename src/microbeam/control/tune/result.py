@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from microbeam.control.certificate import GainCheck
+from microbeam.control.tune.hardware import certified_on
 from microbeam.control.tune.objective import TuneObjective
 from microbeam.control.tune.set_certificate import Certificate
 from microbeam.control.tune.space import GainSpace
@@ -99,6 +100,9 @@ class TuneResult(HtmlRepr):
             "gains_si": self.controller.gains_si.to_dict(),
             "worst_case_decay_rate_1_s": cert.worst_case_decay_rate,
             "worst_case_point": cert.worst_case_point,
+            "certified_on": certified_on(self.plant),
+            "converged": self.search.get("converged"),
+            "optimality": self.search.get("optimality"),
             "nonlinear_confirmation": None if cert.nonlinear is None else cert.nonlinear.to_dict(),
             "conditions": [c.to_dict() for c in self.check.conditions],
             "gains_valid": self.check.valid,

@@ -22,6 +22,7 @@ from scipy.optimize import differential_evolution, minimize
 from microbeam.control.certificate import check_gains
 from microbeam.control.gains import DEFAULT_GAINS
 from microbeam.control.lagrangian import design_controlled_lagrangian
+from microbeam.control.tune.hardware import hardware_constraints, search_convergence
 from microbeam.control.tune.objective import TuneObjective, TuneProblem
 from microbeam.control.tune.result import TuneResult
 from microbeam.control.tune.scores import decay_scores, nominal_peak_torque, size_scores
@@ -308,6 +309,7 @@ def tune(
         advance(1)
     check = space.check(model, gains)
     constraints = _constraints(obj, check, cert, peak, problem.nominal_response(ctrl)[1])
+    constraints.update(hardware_constraints(obj, problem.plant, ctrl))
     search = {
         "objective_value": f_best,
         "worst_decay_rate_on_search_points_1_s": worst_search,
@@ -315,6 +317,7 @@ def tune(
         "generations": int(sum(r.nit for r in runs)),
         "restart_values": [float(r.fun) for r in runs],
         "message": str(res.message),
+        **search_convergence([float(r.fun) for r in runs], [not r.success for r in runs]),
         "points_per_axis": n_axis,
         "search_points": len(points),
         "bounds_active": space.at_bounds(best),
