@@ -9,7 +9,8 @@ import pytest
 
 import control as ct
 from microbeam.control import design_lqr, design_nmode_controlled_lagrangian
-from microbeam.control.margins import disk_ranges, loop_margins, stability_margins
+from microbeam.control.frequency import disk_ranges, loop_margins
+from microbeam.control.margins import stability_margins
 from microbeam.control.nmode.gainset import NModeGains
 from microbeam.errors import ParameterError
 from microbeam.implement.continuous import linear_loop
@@ -133,3 +134,12 @@ def test_observer_implementation_is_refused(plant, ctrl):
 def test_bad_shapes_are_refused():
     with pytest.raises(ParameterError, match="expected"):
         loop_margins(np.zeros((2, 2)), np.ones(1), np.ones(2))
+
+
+def test_implement_delay_margin_shares_the_grid(model, ctrl):
+    from microbeam.implement.continuous import delay_margin
+
+    p4 = Plant.from_model(model, 4)
+    assert delay_margin(linear_loop(p4, ctrl)).delay_s == pytest.approx(
+        stability_margins(p4, ctrl).delay_margin_s, rel=1e-9
+    )

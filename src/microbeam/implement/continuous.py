@@ -29,6 +29,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from microbeam.closed_loop import Controller, nondim_system
+from microbeam.control.frequency import frequency_grid
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw
 from microbeam.integrate import PolySystem
@@ -208,7 +209,8 @@ def delay_margin(loop: LinearLoop, n_grid: int = 4000) -> DelayMargin:
     loop : LinearLoop
         The continuous loop (:func:`~microbeam.implement.continuous.linear_loop`).
     n_grid : int
-        Log-spaced frequencies from ``1e-4`` to ``50 max|lambda|`` (nondimensional).
+        Log-spaced frequencies from ``1e-4`` to ``50 max|lambda|`` (nondimensional), joined with
+        :func:`~microbeam.control.frequency.frequency_grid` (points around every modal frequency).
 
     Returns
     -------
@@ -226,7 +228,8 @@ def delay_margin(loop: LinearLoop, n_grid: int = 4000) -> DelayMargin:
         )
         return -(sol[..., 0] @ k)
 
-    ws = np.geomspace(1e-4, w_max, n_grid)
+    # a lightly damped higher mode can cross |L| = 1 in a window narrower than the log grid
+    ws = np.union1d(np.geomspace(1e-4, w_max, n_grid), frequency_grid(a, b, k, sampled=False))
     logmag = np.log(np.abs(ret(ws)))
     best = (math.inf, math.nan, math.nan)
     for i in np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:])):
