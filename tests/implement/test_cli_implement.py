@@ -116,6 +116,15 @@ def test_a_diverging_run_exits_4(run, one_line_error):
     assert "diverged" in err
 
 
+def test_implement_reports_the_margins_of_the_sampled_loop(run_json):
+    d = run_json("implement", "--fs", "2e6", "--delay-samples", "1", "--t-end", "1e-4")
+    m = d["margins"]
+    assert m["stable"] and m["computed_on"]["sample_rate_hz"] == 2e6 and m["computed_on"]["delay_s"] == 5e-7
+    # the extra delay the loop tolerates: the continuous margin less the delay and the hold's T/2
+    assert m["delay_margin_s"] == pytest.approx(d["delay_margin_s"] - 5e-7 - 2.5e-7, rel=0.01)
+    assert 0 < m["disk_margin"] < 0.151  # sampling with a delay erodes the continuous disk margin
+
+
 def test_a_saturated_run_is_not_converged_and_exits_4(run, one_line_error):
     # issue 20: a stable sampled loop whose torque sits on the limit grows its energy; never "success"
     code, out, err = run("implement", "--fs", "2e6", "--tau-max", "1e-13", "--t-end", "1e-3", "--json")

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from microbeam.closed_loop import Controller
+from microbeam.control.margins import StabilityMargins, stability_margins
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.implement.hybrid import simulate_hybrid
@@ -51,6 +52,9 @@ class ImplementationReport:
         Monte Carlo check of ``noise`` (None: not run).
     hybrid : HybridResult or None
         The hybrid nonlinear run (None: not run).
+    margins : StabilityMargins or None
+        Gain, phase, disk and delay margins at the plant input of the sampled loop with its delay
+        (:func:`microbeam.control.margins.stability_margins`; None with an observer).
     """
 
     impl: Implementation
@@ -59,6 +63,7 @@ class ImplementationReport:
     noise: NoiseRMS | None
     monte_carlo: MonteCarloRMS | None
     hybrid: HybridResult | None
+    margins: StabilityMargins | None = None
 
     def to_dict(self) -> dict:
         """JSON-friendly dict with the keys of ``microbeam implement --json``."""
@@ -71,6 +76,7 @@ class ImplementationReport:
             "min_sample_rate_hz": None if self.min_rate is None else self.min_rate.rate_hz,
             "delay_margin_s": None if self.min_rate is None else self.min_rate.delay_margin.delay_s,
             "observer_poles": None if loop.observer is None else loop.observer.poles,
+            "margins": None if self.margins is None else self.margins.to_dict(),
             **self.impl.to_dict(),
         }
         if self.noise is not None:
@@ -190,6 +196,7 @@ def analyse(
             p, controller, impl, n_chains=int(monte_carlo), substeps=substeps, progress=progress
         )
     hybrid = None if t_end is None else simulate_hybrid(p, controller, impl, x0, t_end, substeps=substeps)
+    margins = stability_margins(p, controller, impl) if impl.observer == "none" else None
     return ImplementationReport(
-        impl=impl, loop=loop, min_rate=min_rate, noise=noise, monte_carlo=mc, hybrid=hybrid
+        impl=impl, loop=loop, min_rate=min_rate, noise=noise, monte_carlo=mc, hybrid=hybrid, margins=margins
     )
