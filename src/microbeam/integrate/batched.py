@@ -94,7 +94,7 @@ class BatchSummary:
 
     def counts(self) -> dict[Status, int]:
         """Number of lanes per outcome code."""
-        return {s: int(np.count_nonzero(self.status == s)) for s in Status}
+        return {s: int(np.count_nonzero(self.status == s)) for s in Status.outcomes()}
 
     @filldoc
     def message(self, i: int) -> str:
