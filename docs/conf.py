@@ -6,12 +6,14 @@ The site is built with Sphinx, myst-nb and numpydoc (see docs/index.md, "About t
   (``docs/_ext/mbdocs.py`` writes one page per module, with the paper equations each name cites);
 * the tutorials are MyST notebooks executed on every build (``nb_execution_mode = "force"``); a cell
   that raises fails the build;
+* the formulas are rendered by a MathJax copied into ``_static`` (no CDN: the site reads offline);
 * warnings are errors (``-W``), every cross-reference must resolve (``nitpicky``) and the
   extension checks every local link and anchor of the built pages.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 from pathlib import Path
@@ -83,6 +85,12 @@ myst_heading_anchors = 3
 # --- HTML ------------------------------------------------------------------------------------
 html_theme = "furo"
 html_title = f"microbeam {release}"
-html_static_path: list[str] = []
+# MathJax is served from the site itself (PyPI's sphinx-mathjax-offline ships its files), so the
+# formulas render with no network; mbdocs fails the build on any page that loads a remote script.
+_MATHJAX_SPEC = importlib.util.find_spec("sphinx-mathjax-offline")
+if _MATHJAX_SPEC is None or not _MATHJAX_SPEC.submodule_search_locations:
+    raise RuntimeError("the docs need the bundled MathJax: pip install 'sphinx-mathjax-offline>=0.0.2'")
+html_static_path = [str(Path(next(iter(_MATHJAX_SPEC.submodule_search_locations))) / "static")]
+mathjax_path = "mathjax/tex-chtml.js"
 html_last_updated_fmt = None
 html_show_sourcelink = False

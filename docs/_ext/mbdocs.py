@@ -8,8 +8,9 @@
   inverts the table: paper equation -> the names that implement it.
 * ``build-finished``: every ``href``/``src`` of the built HTML that points into the site must
   name an existing file and, with a ``#fragment``, an existing ``id`` there; a broken one is a
-  warning, hence an error under ``-W``. Then ``build-stats.json`` (pages, executed notebooks, code
-  cells, run times) is written beside ``index.html``.
+  warning, hence an error under ``-W``; so is a script, stylesheet or image loaded from the network
+  (:func:`remote_resources`: the site reads offline, MathJax included). Then ``build-stats.json``
+  (pages, executed notebooks, code cells, run times) is written beside ``index.html``.
 
 The page generation needs no Sphinx (:func:`generate`): ``tests/docs/test_site.py`` checks with it
 that every public name is documented.
@@ -305,9 +306,14 @@ class _Links(html.parser.HTMLParser):
         super().__init__()
         self.ids: set[str] = set()
         self.links: list[str] = []
+        self.remote: list[str] = []
 
     def handle_starttag(self, tag, attrs) -> None:
         d = dict(attrs)
+        loaded = d.get("src") if tag in ("script", "img", "iframe") else \
+            d.get("href") if tag == "link" and "stylesheet" in (d.get("rel") or "") else None
+        if loaded and (urlsplit(loaded).scheme in ("http", "https") or loaded.startswith("//")):
+            self.remote.append(f"<{tag}> {loaded}")
         for key in ("id", "name"):
             if d.get(key):
                 self.ids.add(d[key])
@@ -356,6 +362,33 @@ def broken_links(htmldir: str | Path) -> list[str]:
             elif u.fragment and target.suffix == ".html" and unquote(u.fragment) not in parse(target).ids:
                 bad.append(f"{page.relative_to(root)}: {link} (no such anchor)")
     return bad
+
+
+def remote_resources(htmldir: str | Path) -> list[str]:
+    """Scripts, stylesheets, images and frames of a built site loaded from the network.
+
+    The site must read offline (MathJax is bundled into ``_static``), so every one found is a
+    warning of the build, hence an error.
+
+    Parameters
+    ----------
+    htmldir : str or Path
+        The HTML output directory.
+
+    Returns
+    -------
+    list of str
+        ``"page.html: <script> https://..."`` for each one.
+    """
+    root = Path(htmldir)
+    found = []
+    for page in sorted(root.rglob("*.html")):
+        if "_static" in page.parts:
+            continue
+        parser = _Links()
+        parser.feed(page.read_text(encoding="utf-8", errors="replace"))
+        found += [f"{page.relative_to(root)}: {r}" for r in parser.remote]
+    return found
 
 
 def _code_cells(path: Path) -> int:
@@ -487,6 +520,9 @@ def _build_finished(app, exception) -> None:
     log = logging.getLogger("mbdocs")
     for line in broken_links(app.outdir):
         log.warning(f"broken link: {line}", type="mbdocs", subtype="link")
+    for line in remote_resources(app.outdir):
+        log.warning(f"loads from the network (the site must read offline): {line}", type="mbdocs",
+                    subtype="offline")
     executed = {}
     for docname in sorted(app.env.found_docs):
         data = NbMetadataCollector.get_exec_data(app.env, docname)

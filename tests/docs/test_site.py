@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -104,7 +105,8 @@ def test_readme_and_ci_build_the_site():
     assert 'python3 -m pip install -e ".[test]" && python3 -m pytest -q' in readme
     pyproject = (ROOT / "pyproject.toml").read_text()
     docs_extra = pyproject.split("docs = [")[1].split("]")[0]
-    for pkg in ("sphinx", "myst-nb", "numpydoc", "furo", "ipykernel", "nbclient", "playwright"):
+    for pkg in ("sphinx", "myst-nb", "sphinx-mathjax-offline", "jupyter-cache", "numpydoc", "furo",
+                "ipykernel", "nbclient", "playwright"):
         assert f'"{pkg}' in docs_extra, pkg
 
 
@@ -113,3 +115,35 @@ def test_docs_do_not_cite_files_outside_the_repository():
         if "_build" in p.parts or "generated" in p.parts:
             continue
         assert "DESIGN.md" not in p.read_text(), p
+
+
+def test_remote_resources_are_found(tmp_path):
+    (tmp_path / "index.html").write_text(
+        '<script src="https://cdn.jsdelivr.net/npm/mathjax@4/tex-mml-chtml.js"></script>'
+        '<script src="_static/mathjax/tex-chtml.js"></script><a href="https://example.org/">a link</a>'
+        '<link rel="stylesheet" href="//fonts.example.org/a.css"><img src="http://example.org/x.png">')
+    assert mbdocs.remote_resources(tmp_path) == [
+        "index.html: <script> https://cdn.jsdelivr.net/npm/mathjax@4/tex-mml-chtml.js",
+        "index.html: <link> //fonts.example.org/a.css", "index.html: <img> http://example.org/x.png"]
+
+
+def test_formulas_render_from_the_site_itself(tmp_path):
+    """A page with maths, built with the site's MathJax settings, loads MathJax from its own _static."""
+    src, out = tmp_path / "src", tmp_path / "html"
+    src.mkdir()
+    (src / "conf.py").write_text(
+        "import runpy, os\n"
+        f"site = runpy.run_path({str(DOCS / 'conf.py')!r})\n"
+        "html_static_path, mathjax_path = site['html_static_path'], site['mathjax_path']\n"
+        "extensions = ['sphinx.ext.mathjax', 'myst_parser']\n"
+        "myst_enable_extensions = ['dollarmath', 'amsmath']\n")
+    (src / "index.md").write_text("# Maths\n\nInline $a^2 + b^2$ and\n\n$$\nE = \\tfrac12 m v^2\n$$ (e)\n")
+    r = subprocess.run([sys.executable, "-m", "sphinx", "-q", "-W", "-b", "html", str(src), str(out)],
+                       capture_output=True, text=True, timeout=300, check=False)
+    assert r.returncode == 0, r.stderr[-3000:]
+    page = (out / "index.html").read_text()
+    scripts = re.findall(r'<script[^>]*src="([^"]+)"', page)
+    mathjax = [s for s in scripts if "mathjax" in s.lower()]
+    assert mathjax and all(not s.startswith(("http", "//")) for s in scripts), scripts
+    assert (out / mathjax[0].split("?")[0]).is_file()
+    assert mbdocs.remote_resources(out) == [] and mbdocs.broken_links(out) == []
