@@ -2,13 +2,14 @@
 
 Every function takes a result (a simulation dataset, a :class:`~microbeam.robustness.RobustnessResult`,
 a stability-map dataset) and optional axes, and returns the figure or axes; files are written
-atomically by :func:`save_figure` / :func:`save_figure_as`. Matplotlib's Agg backend is selected
-unless another one was chosen.
+atomically by :func:`save_figure` / :func:`save_figure_as`.
+
+The figures are plain :class:`matplotlib.figure.Figure` objects, not pyplot's: importing this
+package never selects or changes a backend (a notebook's inline backend, ``MPLBACKEND=TkAgg``), a
+figure that is the last value of a notebook cell is shown there, and ``fig.savefig`` works anywhere.
+For a pyplot window (``plt.show()``), create the figure or axes with pyplot and pass them in (the
+functions take ``fig``/``ax``).
 """
-
-import matplotlib
-
-matplotlib.use("Agg", force=False)
 
 from microbeam.figures.digital import (
     plot_hybrid,

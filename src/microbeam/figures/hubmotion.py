@@ -10,9 +10,9 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
+from matplotlib.figure import Figure
 
 from microbeam.figures.responses import si_prefix
 
@@ -32,7 +32,7 @@ def _label(ds: xr.Dataset) -> str:
     return text
 
 
-def plot_prescribed(datasets: xr.Dataset | Sequence[xr.Dataset], *, title: str | None = None) -> plt.Figure:
+def plot_prescribed(datasets: xr.Dataset | Sequence[xr.Dataset], *, title: str | None = None) -> Figure:
     """Hub rate, tip deflection (rotating frame) and the torque the motion needs, against time.
 
     Parameters
@@ -48,7 +48,8 @@ def plot_prescribed(datasets: xr.Dataset | Sequence[xr.Dataset], *, title: str |
         Three stacked panels sharing the time axis.
     """
     runs = [datasets] if isinstance(datasets, xr.Dataset) else list(datasets)
-    fig, axes = plt.subplots(3, 1, figsize=(7.0, 7.5), sharex=True, constrained_layout=True)
+    fig = Figure(figsize=(7.0, 7.5), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
     tip_peak = max((float(np.nanmax(np.abs(ds.tip_deflection.values))) for ds in runs if ds.sizes["time"]),
                    default=0.0)
     tau_peak = max((float(np.nanmax(np.abs(ds.tau.values))) for ds in runs if ds.sizes["time"]), default=0.0)

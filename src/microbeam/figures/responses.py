@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
+from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 __all__ = ["plant_label", "plot_figure4", "plot_response", "response_units", "si_prefix"]
@@ -138,7 +138,8 @@ def plot_response(ds: xr.Dataset, axes: Sequence | None = None, *, title: str | 
         The figure.
     """
     if axes is None:
-        fig, grid = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+        fig = Figure(figsize=(10, 7), layout="constrained")
+        grid = fig.subplots(2, 2)
         axes = grid.ravel()
     fig = axes[0].figure
     u = units or response_units([ds])
@@ -197,7 +198,8 @@ def plot_figure4(datasets: Sequence[xr.Dataset], labels: Sequence[str], *, title
         A (len(datasets) x 2) grid: left q_f(t), right q_theta(t), every row in the same units.
     """
     n = len(datasets)
-    fig, grid = plt.subplots(n, 2, figsize=(11, 2.8 * n), constrained_layout=True, squeeze=False)
+    fig = Figure(figsize=(11, 2.8 * n), layout="constrained")
+    grid = fig.subplots(n, 2, squeeze=False)
     letters = "abcdefghij"
     u = response_units(datasets)
     ft, ut = u["time"]

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
-
-import matplotlib.pyplot as plt
 
 from microbeam.io import atomic_path
 
@@ -37,7 +36,7 @@ def save_figure(fig, stem, formats: Sequence[str] = ("png", "pdf")) -> list[str]
         with atomic_path(path) as tmp:
             fig.savefig(tmp, format=fmt, dpi=150)
         out.append(path)
-    plt.close(fig)
+    _forget(fig)
     return out
 
 
@@ -61,5 +60,13 @@ def save_figure_as(fig, path, dpi: int = 150) -> str:
     fmt = str(path).rsplit(".", 1)[-1].lower()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt, dpi=dpi)
-    plt.close(fig)
+    _forget(fig)
     return str(path)
+
+
+def _forget(fig) -> None:
+    """Release a figure pyplot manages (one the user made with pyplot); the package's own figures
+    are plain :class:`matplotlib.figure.Figure` objects that pyplot never sees."""
+    pyplot = sys.modules.get("matplotlib.pyplot")
+    if pyplot is not None and getattr(fig.canvas, "manager", None) is not None:
+        pyplot.close(fig)
