@@ -15,10 +15,13 @@
   at the hub, and outputs the state, the tip deflection and the control torque
   ``tau = K x`` [N m]. ``K`` is exact: ``A_cl - A = B K`` (only the velocity rows differ, by
   multiples of ``M^-1 W``), so ``K = B^T (A_cl - A) / (B^T B)``.
+* :func:`digital_statespace`: a sampled loop (:class:`~microbeam.implement.loop.DigitalLoop`) as a
+  discrete-time system, ``dt`` the sample period.
 * :func:`write_model_mat` (``microbeam model --mat FILE``): M, K, the quartic energy tensor Q
-  and the cubic force tensor, the frequencies, the device with its units, and both
-  state-space systems (default gains, :data:`~microbeam.control.gains.DEFAULT_GAINS`) in one
-  ``.mat`` file (``scipy.io.savemat``), written atomically.
+  and the cubic force tensor with their units (struct ``units``), the frequencies, the device
+  with its units, and both state-space systems (default gains,
+  :data:`~microbeam.control.gains.DEFAULT_GAINS`) in one ``.mat`` file (``scipy.io.savemat``),
+  written atomically.
 
 All matrices are in SI units (m, rad, s, kg, N m). The state names are those of the sweep
 store's ``state_labels``.
@@ -45,12 +48,41 @@ from microbeam.model.params import Device
 from microbeam.model.plant import Plant, as_plant
 from microbeam.sweep.outputs import state_labels
 
-__all__ = ["SIGNAL_UNITS", "closed_loop_statespace", "model_mat_contents", "plant_input_matrix",
-           "plant_statespace", "signal_unit", "statespace", "write_model_mat"]
+__all__ = ["MAT_UNITS", "SIGNAL_UNITS", "closed_loop_statespace", "digital_statespace", "feedback_gain",
+           "mass_matrix_units", "model_mat_contents", "plant_input_matrix", "plant_statespace",
+           "signal_unit", "statespace", "write_model_mat"]
 
 #: Units of the signals of the state-space systems (``q_r`` and ``qdot_r`` are modal coordinates).
 SIGNAL_UNITS = {"q_theta": "rad", "qdot_theta": "rad/s", "q_r": "m", "qdot_r": "m/s", "tau": "N m",
                 "tau_d": "N m", "tip": "m"}
+
+#: Units of the model arrays of the ``.mat`` file (modal coordinates q_r in m, the hub angle in rad):
+#: K acts on q_f (N/m), U_4 = sum Q_rstu q_r q_s q_t q_u (J/m^4), C3 = 4 Q gives a force per m^3,
+#: ``tip`` maps q_f [m] to w(L) [m]. M mixes units: see :func:`mass_matrix_units`.
+MAT_UNITS = {"K": "N/m", "Q": "J/m^4", "C3": "N/m^3", "tip": "m/m",
+             "frequencies_locked_rad_s": "rad/s", "frequencies_free_hub_rad_s": "rad/s"}
+
+
+def mass_matrix_units(n_modes: int) -> np.ndarray:
+    """Entry-wise units of the mass matrix M of eq. (4) in N modes.
+
+    Parameters
+    ----------
+    n_modes : int
+        N, the number of flexible modes.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N+1, N+1)`` strings: ``kg`` (q_r q_s), ``kg m`` (q_r q_theta), ``kg m^2`` (J_0).
+    """
+    n = int(n_modes)
+    if n < 1:
+        raise ParameterError(f"n_modes must be >= 1, got {n_modes!r}.")
+    out = np.full((n + 1, n + 1), "kg", dtype=object)
+    out[:n, n] = out[n, :n] = "kg m"
+    out[n, n] = "kg m^2"
+    return out
 
 
 def signal_unit(name: str) -> str:
@@ -160,11 +192,66 @@ def closed_loop_statespace(loop: LinearClosedLoop):
     p = _one(loop.plant, "LinearClosedLoop.to_statespace")
     a_cl = np.asarray(loop.state_matrix, dtype=float)
     b = plant_input_matrix(p)
-    k = (b[:, 0] @ (a_cl - linearize(p, _NoTorque()).state_matrix)) / (b[:, 0] @ b[:, 0])
+    k = feedback_gain(loop)[0]
     names = state_labels(p.n_modes)
     c = np.vstack([np.eye(a_cl.shape[0]), _tip_row(p), k[None, :]])
     return control.ss(a_cl, b, c, np.zeros((c.shape[0], 1)), states=names, inputs=["tau_d"],
                       outputs=[*names, "tip", "tau"], name="closed_loop")
+
+
+def feedback_gain(loop: LinearClosedLoop) -> np.ndarray:
+    """The linearised control law ``tau = K x`` of a closed loop [N m per SI state unit].
+
+    ``A_cl - A = B K`` exactly (the law changes only the velocity rows, by multiples of
+    ``M^-1 W``, eq. 5), so ``K = B^T (A_cl - A) / (B^T B)``.
+
+    Parameters
+    ----------
+    loop : LinearClosedLoop
+        :func:`microbeam.closed_loop.linearize` of one plant.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(1, 2n)`` row K; the torque the controller adds for a state deviation x.
+    """
+    if loop.plant is None:
+        raise ParameterError("This LinearClosedLoop carries no plant; build it with "
+                             "microbeam.closed_loop.linearize(plant, controller).")
+    p = _one(loop.plant, "feedback_gain")
+    b = plant_input_matrix(p)[:, 0]
+    a_cl = np.asarray(loop.state_matrix, dtype=float)
+    return ((b @ (a_cl - linearize(p, _NoTorque()).state_matrix)) / (b @ b))[None, :]
+
+
+def digital_statespace(loop):
+    """A linearised sampled loop as a discrete-time python-control ``StateSpace``.
+
+    ``z[k+1] = F z[k] + G nu[k]``, ``dt`` the sample period T = 1/f_s [s]; the inputs are the
+    noise samples of :attr:`~microbeam.implement.loop.DigitalLoop.noise_names` (SI: the sensors'
+    units, ``dac`` and ``torque`` [N m]), the outputs the tip deflection ``tip`` [m] and the
+    commanded torque ``tau`` [N m] at the samples. The loop state z (plant in its
+    nondimensional units, observer, delay registers) is internal: its names are ``z_0..``.
+
+    Parameters
+    ----------
+    loop : DigitalLoop
+        :func:`microbeam.implement.digital_loop`.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete-time system, ``dt = loop.impl.period_s``; its poles are
+        :attr:`~microbeam.implement.loop.DigitalLoop.eigenvalues`.
+    """
+    import control
+
+    f = np.asarray(loop.f, dtype=float)
+    c = np.vstack([np.asarray(loop.tip_row, dtype=float), np.asarray(loop.torque_row, dtype=float)])
+    g = np.asarray(loop.g, dtype=float)
+    return control.ss(f, g, c, np.zeros((2, g.shape[1])), dt=loop.impl.period_s,
+                      states=[f"z_{i}" for i in range(f.shape[0])], inputs=list(loop.noise_names),
+                      outputs=["tip", "tau"], name="digital_loop")
 
 
 def statespace(obj: Plant | HubBeamModel | LinearClosedLoop):
@@ -172,11 +259,14 @@ def statespace(obj: Plant | HubBeamModel | LinearClosedLoop):
 
     Parameters
     ----------
-    obj : Plant, HubBeamModel or LinearClosedLoop
+    obj : Plant, HubBeamModel, LinearClosedLoop or DigitalLoop
         A plant (or bare model): :func:`plant_statespace`, the open loop of eq. (4) linearised
         about q_f = 0, input the hub torque [N m]; a linearised loop
         (:func:`microbeam.closed_loop.linearize`): :func:`closed_loop_statespace`, input a
-        disturbance torque [N m].
+        disturbance torque [N m]; a sampled loop (:func:`microbeam.implement.digital_loop`):
+        :func:`digital_statespace`, discrete time. The controller alone and the loop transfer
+        are :func:`microbeam.export.loops.controller_statespace` and
+        :func:`~microbeam.export.loops.loop_transfer`.
 
     Returns
     -------
@@ -185,6 +275,11 @@ def statespace(obj: Plant | HubBeamModel | LinearClosedLoop):
     """
     if isinstance(obj, LinearClosedLoop):
         return closed_loop_statespace(obj)
+    if hasattr(obj, "noise_names") and hasattr(obj, "f") and hasattr(obj, "impl"):  # a DigitalLoop
+        return digital_statespace(obj)
+    if not isinstance(obj, Plant | HubBeamModel):
+        raise ParameterError(f"statespace takes a Plant, HubBeamModel, LinearClosedLoop or DigitalLoop, "
+                             f"got {type(obj).__name__}.")
     return plant_statespace(obj)
 
 
@@ -218,7 +313,8 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
     -------
     dict
         ``M``, ``K``, ``Q`` (quartic energy tensor), ``C3`` (cubic force tensor), ``tip``,
-        frequencies [rad/s], ``device`` and ``device_units``, ``plant`` and ``closed_loop``
+        frequencies [rad/s], ``units`` (a struct: the unit of each of them, M entry-wise,
+        :data:`MAT_UNITS`), ``device`` and ``device_units``, ``plant`` and ``closed_loop``
         (structs ``A, B, C, D``, signal names and units), ``controller`` and ``microbeam_version``.
     """
     if not isinstance(model, HubBeamModel):
@@ -233,6 +329,7 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
         "C3": np.asarray(model.cubic_coefficients), "tip": np.asarray(model.tip),
         "frequencies_locked_rad_s": np.asarray(summary["frequencies_locked_rad_s"]),
         "frequencies_free_hub_rad_s": np.asarray(summary["frequencies_free_hub_rad_s"]),
+        "units": {"M": mass_matrix_units(model.n_modes), **MAT_UNITS},
         "n_modes": model.n_modes, "theory": model.theory,
         "device": model.device.to_dict(), "device_units": Device.units(),
         "equations": "M q'' + [K q_f + C3(q_f,q_f,q_f); 0] = [0; tau], U = 1/2 q_f' K q_f + "
