@@ -93,8 +93,17 @@ def format_equations(numbers: list[int]) -> str:
     return ", ".join(parts)
 
 
+#: Internal kernel modules (numba kernels, generated code, tableau data): the engines' insides, described
+#: in docs/architecture.md, not part of the reference a user reads.
+INTERNAL_MODULES = re.compile(r"^microbeam\.(implement\.kernel|integrate\.(batched_kernel|kernel_rhs|"
+                              r"lanes_rhs|rk_codegen|scalar_kernel|system_pack|tableau|tableau_dop853))$")
+
+
 def public_modules() -> list[str]:
-    """Every module of :mod:`microbeam` documented in the API reference (not the CLI, not ``__main__``).
+    """Every module of :mod:`microbeam` documented in the API reference.
+
+    Not the CLI (its own page), not ``__main__``, not private modules and not the internal
+    kernels (:data:`INTERNAL_MODULES`).
 
     Returns
     -------
@@ -105,7 +114,7 @@ def public_modules() -> list[str]:
 
     names = ["microbeam"] + [m.name for m in pkgutil.walk_packages(microbeam.__path__, prefix="microbeam.")]
     return sorted(n for n in names if not n.startswith("microbeam.cli") and not n.endswith("__main__")
-                  and not any(p.startswith("_") for p in n.split(".")))
+                  and not any(p.startswith("_") for p in n.split(".")) and not INTERNAL_MODULES.match(n))
 
 
 def _kind(obj) -> str:

@@ -147,3 +147,16 @@ def test_formulas_render_from_the_site_itself(tmp_path):
     assert mathjax and all(not s.startswith(("http", "//")) for s in scripts), scripts
     assert (out / mathjax[0].split("?")[0]).is_file()
     assert mbdocs.remote_resources(out) == [] and mbdocs.broken_links(out) == []
+
+
+def test_curated_reference_links_documented_names(generated):
+    """Every name of the curated page (docs/api/index.md) is documented where the page says."""
+    _, index = generated
+    documented = {f"{m}.{e['name']}" for m, es in index.items() for e in es if e["defined_here"]}
+    page = (DOCS / "api" / "index.md").read_text()
+    targets = re.findall(r"\{py:(?:func|class|data|obj|mod)\}`~?([^`]+)`", page)
+    assert len(targets) > 30
+    missing = [t for t in targets if t not in documented and t not in index]
+    assert missing == []
+    assert not any(mbdocs.INTERNAL_MODULES.match(m) for m in index)
+    assert "microbeam.integrate.scalar_kernel" not in index and "microbeam.integrate" in index
