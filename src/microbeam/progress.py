@@ -1,11 +1,14 @@
-"""One progress bar for every long computation (rich, on stderr).
+"""One progress bar for every long computation (rich, on stderr or in a notebook).
 
-:func:`progress_bar` is a context manager yielding ``advance(k)``; it is a no-op when
-disabled or when stderr is not a terminal, so library calls and piped output stay clean.
+:func:`progress_bar` is a context manager yielding ``advance(k)``; it is a no-op when disabled, and
+when stderr is neither a terminal nor a Jupyter kernel's output, so library calls and piped output
+stay clean. In Jupyter the bar is rich's notebook display (it needs ``ipywidgets``; without it the
+bar is silently off).
 """
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
@@ -21,8 +24,9 @@ def progress_bar(
     completed: int = 0,
     unit: str = "",
     transient: bool = True,
+    first_label: str | None = None,
 ) -> Iterator[Callable[[int], None]]:
-    """A rich progress bar on stderr (terminals only); yields ``advance(k)``.
+    """A rich progress bar on stderr (terminal) or in a notebook; yields ``advance(k)``.
 
     Parameters
     ----------
@@ -38,6 +42,9 @@ def progress_bar(
         When given, a rate column ``N <unit>/s`` is shown.
     transient : bool
         Remove the bar when done.
+    first_label : str, optional
+        Description shown until the first item is done (e.g. while the engine compiles), then
+        ``label``; no rate is shown before that.
 
     Yields
     ------
@@ -63,13 +70,22 @@ def progress_bar(
     class RateColumn(ProgressColumn):
         def render(self, task) -> Text:
             speed = task.finished_speed or task.speed
-            return Text(f"-- {unit}/s" if speed is None else f"{speed:,.0f} {unit}/s")
+            return Text(f"-- {unit}/s" if not speed else f"{speed:,.0f} {unit}/s")
 
     console = Console(stderr=True)
-    columns = [TextColumn(escape(label)), BarColumn(), MofNCompleteColumn()]
+    shown = console.is_terminal or (console.is_jupyter and importlib.util.find_spec("ipywidgets") is not None)
+    columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn()]
     if unit:
         columns.append(RateColumn())
     columns += [TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()]
-    with Progress(*columns, console=console, transient=transient, disable=not console.is_terminal) as bar:
-        task = bar.add_task(label, total=total, completed=completed)
-        yield lambda k: bar.advance(task, k)
+    with Progress(*columns, console=console, transient=transient, disable=not shown) as bar:
+        task = bar.add_task(escape(first_label or label), total=total, completed=completed)
+        state = {"first": first_label is not None}
+
+        def advance(k: int) -> None:
+            if state["first"]:
+                state["first"] = False
+                bar.update(task, description=escape(label))
+            bar.advance(task, k)
+
+        yield advance

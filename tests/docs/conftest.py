@@ -19,7 +19,7 @@ import pytest
 
 #: module -> the pip requirement that provides it (kept in step with the ``[docs]`` extra).
 PIP_NAMES = {"playwright": "playwright>=1.45", "nbclient": "nbclient>=0.10", "nbformat": "nbformat>=5.10",
-             "ipykernel": "ipykernel>=6.29"}
+             "ipykernel": "ipykernel>=6.29", "ipywidgets": "ipywidgets>=8"}
 
 
 def _ensure(*modules: str) -> None:

@@ -263,7 +263,8 @@ def run_sweep(
         counter = {"chunks": 0, "samples": 0}
         runner = "in-process" if not distributed else (cluster or str(scheduler))
         with progress_bar(progress, spec.n_samples, "sweep", completed=spec.n_samples - todo_samples,
-                          unit="samples", transient=False) as advance:
+                          unit="samples", transient=False,
+                          first_label="sweep: compiling the engine, first chunk") as advance:
 
             def consume(results: Iterable[ChunkResult]) -> None:
                 for res in results:
