@@ -4,7 +4,8 @@ The site is built with Sphinx, myst-nb and numpydoc (see docs/index.md, "About t
 
 * the API reference is generated from the numpydoc docstrings of every public name
   (``docs/_ext/mbdocs.py`` writes one page per module, with the paper equations each name cites);
-* the tutorials are MyST notebooks executed on every build (``nb_execution_mode = "force"``); a cell
+* the tutorials are MyST notebooks, executed when their code or the package's sources changed
+  (``nb_execution_mode = "cache"``, jupyter-cache keyed by a hash of ``src/microbeam``); a cell
   that raises fails the build;
 * the formulas are rendered by a MathJax copied into ``_static`` (no CDN: the site reads offline);
 * warnings are errors (``-W``), every cross-reference must resolve (``nitpicky``) and the
@@ -13,8 +14,10 @@ The site is built with Sphinx, myst-nb and numpydoc (see docs/index.md, "About t
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -70,8 +73,19 @@ numpydoc_xref_param_type = False
 numpydoc_validation_checks: set[str] = set()
 
 # --- notebooks -------------------------------------------------------------------------------
-# every example runs on every build; MB_DOCS_EXECUTE=off skips them while editing the API pages only
-nb_execution_mode = os.environ.get("MB_DOCS_EXECUTE", "force")
+# Executed notebooks are cached (jupyter-cache): a tutorial runs again when its code changes or when
+# any source file of the package does (the cache is keyed by a hash of src/microbeam, so a build
+# never shows outputs of an older package). MB_DOCS_EXECUTE=force re-runs them all, =off skips them.
+nb_execution_mode = os.environ.get("MB_DOCS_EXECUTE", "cache")
+_SOURCE_HASH = hashlib.sha256()
+for _path in sorted((HERE.parent / "src" / "microbeam").rglob("*.py")):
+    _SOURCE_HASH.update(_path.relative_to(HERE.parent).as_posix().encode() + b"\0" + _path.read_bytes())
+_CACHE_ROOT = HERE / "_build" / ".jupyter_cache"
+nb_execution_cache_path = str(_CACHE_ROOT / _SOURCE_HASH.hexdigest()[:16])
+if _CACHE_ROOT.is_dir():  # caches of older sources are never used again
+    for _old in _CACHE_ROOT.iterdir():
+        if _old.is_dir() and str(_old) != nb_execution_cache_path:
+            shutil.rmtree(_old, ignore_errors=True)
 if nb_execution_mode == "off":  # unexecuted cells have no kernel language to highlight with
     suppress_warnings.append("myst-nb.lexer")
 nb_execution_raise_on_error = True   # a failing cell fails the build
