@@ -5,6 +5,7 @@ tutorial, the link checker, the README's build command and CI's docs step (the b
 from __future__ import annotations
 
 import importlib
+import os
 import re
 import subprocess
 import sys
@@ -160,3 +161,18 @@ def test_curated_reference_links_documented_names(generated):
     assert missing == []
     assert not any(mbdocs.INTERNAL_MODULES.match(m) for m in index)
     assert "microbeam.integrate.scalar_kernel" not in index and "microbeam.integrate" in index
+
+
+def test_notebooks_are_cached_per_package_source():
+    """Cache mode, its cache keyed by the package's sources (a changed source re-runs every tutorial)."""
+    code = ("import runpy, sys\n"
+            f"c = runpy.run_path({str(DOCS / 'conf.py')!r})\n"
+            "print(c['nb_execution_mode']); print(c['nb_execution_cache_path'])\n")
+    env = {k: v for k, v in os.environ.items() if k != "MB_DOCS_EXECUTE"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False,
+                       env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    mode, path = r.stdout.split()
+    assert mode == "cache"
+    assert re.fullmatch(r"[0-9a-f]{16}", Path(path).name)
+    assert Path(path).parent == DOCS / "_build" / ".jupyter_cache"
