@@ -493,6 +493,8 @@ def _missing_reference(app, env, node, contnode):
             hits = [key] if key in objects else []
     if not hits:
         hits = [k for k in objects if k == target or k.endswith("." + target)]
+        if len(hits) > 1 and node.get("reftype") != "mod":  # ``tune``: the function, not its package
+            hits = [k for k in hits if objects[k].objtype != "module"] or hits
         if len(hits) > 1:
             near = [k for k in hits if here and k.startswith(here + ".")]
             hits = near if len(near) == 1 else hits

@@ -1,6 +1,6 @@
 """Doors to other tools: python-control state-space objects and MATLAB ``.mat`` files.
 
-* :func:`plant_statespace` (:meth:`microbeam.model.plant.Plant.to_statespace`): the open-loop plant of
+* :func:`plant_statespace` (``statespace(plant)``): the open-loop plant of
   eq. (4) linearised about the set point q_f = 0,
 
       x' = A x + B tau,   x = (q_1..q_N, q_theta, qdot_1..qdot_N, qdot_theta),
@@ -10,7 +10,7 @@
   (eq. 3). ``A`` is the linearisation of the package's one closed-loop assembly
   (:func:`microbeam.closed_loop.linearize`) under a law that applies no torque, and
   ``B = (0, M^-1 W)``, ``W = (0, ..., 0, 1)`` (eq. 5).
-* :func:`closed_loop_statespace` (:meth:`microbeam.closed_loop.LinearClosedLoop.to_statespace`):
+* :func:`closed_loop_statespace` (``statespace(linearize(plant, controller))``):
   the linearised closed loop ``x' = A_cl x + B tau_d`` with a disturbance torque tau_d [N m] added
   at the hub, and outputs the state, the tip deflection and the control torque
   ``tau = K x`` [N m]. ``K`` is exact: ``A_cl - A = B K`` (only the velocity rows differ, by
@@ -162,7 +162,7 @@ def plant_statespace(plant: Plant | HubBeamModel):
     """
     import control
 
-    p = _one(as_plant(plant), "Plant.to_statespace")
+    p = _one(as_plant(plant), "plant_statespace")
     a = linearize(p, _NoTorque()).state_matrix
     names = state_labels(p.n_modes)
     c = np.vstack([np.eye(a.shape[0]), _tip_row(p)])
@@ -189,7 +189,7 @@ def closed_loop_statespace(loop: LinearClosedLoop):
     if loop.plant is None:
         raise ParameterError("This LinearClosedLoop carries no plant; build it with "
                              "microbeam.closed_loop.linearize(plant, controller).")
-    p = _one(loop.plant, "LinearClosedLoop.to_statespace")
+    p = _one(loop.plant, "closed_loop_statespace")
     a_cl = np.asarray(loop.state_matrix, dtype=float)
     b = plant_input_matrix(p)
     k = feedback_gain(loop)[0]
