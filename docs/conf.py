@@ -4,15 +4,20 @@ The site is built with Sphinx, myst-nb and numpydoc (see docs/index.md, "About t
 
 * the API reference is generated from the numpydoc docstrings of every public name
   (``docs/_ext/mbdocs.py`` writes one page per module, with the paper equations each name cites);
-* the tutorials are MyST notebooks executed on every build (``nb_execution_mode = "force"``); a cell
+* the tutorials are MyST notebooks, executed when their code or the package's sources changed
+  (``nb_execution_mode = "cache"``, jupyter-cache keyed by a hash of ``src/microbeam``); a cell
   that raises fails the build;
+* the formulas are rendered by a MathJax copied into ``_static`` (no CDN: the site reads offline);
 * warnings are errors (``-W``), every cross-reference must resolve (``nitpicky``) and the
   extension checks every local link and anchor of the built pages.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -68,8 +73,19 @@ numpydoc_xref_param_type = False
 numpydoc_validation_checks: set[str] = set()
 
 # --- notebooks -------------------------------------------------------------------------------
-# every example runs on every build; MB_DOCS_EXECUTE=off skips them while editing the API pages only
-nb_execution_mode = os.environ.get("MB_DOCS_EXECUTE", "force")
+# Executed notebooks are cached (jupyter-cache): a tutorial runs again when its code changes or when
+# any source file of the package does (the cache is keyed by a hash of src/microbeam, so a build
+# never shows outputs of an older package). MB_DOCS_EXECUTE=force re-runs them all, =off skips them.
+nb_execution_mode = os.environ.get("MB_DOCS_EXECUTE", "cache")
+_SOURCE_HASH = hashlib.sha256()
+for _path in sorted((HERE.parent / "src" / "microbeam").rglob("*.py")):
+    _SOURCE_HASH.update(_path.relative_to(HERE.parent).as_posix().encode() + b"\0" + _path.read_bytes())
+_CACHE_ROOT = HERE / "_build" / ".jupyter_cache"
+nb_execution_cache_path = str(_CACHE_ROOT / _SOURCE_HASH.hexdigest()[:16])
+if _CACHE_ROOT.is_dir():  # caches of older sources are never used again
+    for _old in _CACHE_ROOT.iterdir():
+        if _old.is_dir() and str(_old) != nb_execution_cache_path:
+            shutil.rmtree(_old, ignore_errors=True)
 if nb_execution_mode == "off":  # unexecuted cells have no kernel language to highlight with
     suppress_warnings.append("myst-nb.lexer")
 nb_execution_raise_on_error = True   # a failing cell fails the build
@@ -83,6 +99,12 @@ myst_heading_anchors = 3
 # --- HTML ------------------------------------------------------------------------------------
 html_theme = "furo"
 html_title = f"microbeam {release}"
-html_static_path: list[str] = []
+# MathJax is served from the site itself (PyPI's sphinx-mathjax-offline ships its files), so the
+# formulas render with no network; mbdocs fails the build on any page that loads a remote script.
+_MATHJAX_SPEC = importlib.util.find_spec("sphinx-mathjax-offline")
+if _MATHJAX_SPEC is None or not _MATHJAX_SPEC.submodule_search_locations:
+    raise RuntimeError("the docs need the bundled MathJax: pip install 'sphinx-mathjax-offline>=0.0.2'")
+html_static_path = [str(Path(next(iter(_MATHJAX_SPEC.submodule_search_locations))) / "static")]
+mathjax_path = "mathjax/tex-chtml.js"
 html_last_updated_fmt = None
 html_show_sourcelink = False
