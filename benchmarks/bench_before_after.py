@@ -39,6 +39,8 @@ import time
 
 import numpy as np
 
+from microbeam.model.spec import ModelSpec
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 T_END = 50.0
@@ -120,8 +122,8 @@ def closed_loop(N: int, kinetics: str = "paper"):
     from microbeam.model.plant import Plant
     from microbeam.simulate import initial_state
 
-    design = HubBeamModel.from_device(n_modes=1)
-    plant = Plant.from_device(design.device, N, "paper", kinetics=kinetics)
+    design = HubBeamModel.from_device(spec=ModelSpec(1))
+    plant = Plant.from_device(design.device, ModelSpec(N, "paper", kinetics=kinetics))
     ctrl = design_controlled_lagrangian(design, DEFAULT_GAINS)
     loop = nondim_system(plant, ctrl.feedback_law(N))
     return loop.system, loop.scales.to_nondim(initial_state(plant, q_f=1e-7))

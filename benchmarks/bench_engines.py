@@ -36,6 +36,8 @@ import time
 
 import numpy as np
 
+from microbeam.model.spec import ModelSpec
+
 T_END = 50.0
 RTOL, ATOL = 1e-8, 1e-10
 Q_F0 = 1e-7
@@ -74,8 +76,8 @@ def fig3(n_modes: int = 1):
     from microbeam.model.plant import Plant
     from microbeam.simulate import initial_state
 
-    design = HubBeamModel.from_device(n_modes=1)
-    plant = Plant.from_device(design.device, n_modes, "paper")
+    design = HubBeamModel.from_device(spec=ModelSpec(1))
+    plant = Plant.from_device(design.device, ModelSpec(n_modes, "paper"))
     ctrl = design_controlled_lagrangian(design, DEFAULT_GAINS)
     loop = nondim_system(plant, ctrl.feedback_law(n_modes))
     x0 = initial_state(plant, q_f=Q_F0)

@@ -20,6 +20,8 @@ import json
 
 import numpy as np
 
+from microbeam.model.spec import ModelSpec
+
 VARS = ("q_f", "q_theta", "qdot_f", "qdot_theta")
 
 
@@ -33,7 +35,7 @@ def runs():
 
     s = ReproduceSettings()
     model = HubBeamModel.from_device()
-    plant = Plant.from_device(model.device, 1, model.theory)
+    plant = Plant.from_device(model.device, ModelSpec(1, model.theory))
     x0 = initial_state(plant, q_f=s.q_f0)
     ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS)
     c2 = design_controlled_lagrangian(model, DEFAULT_GAINS.replace(omegabar=0.0))

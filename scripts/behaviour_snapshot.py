@@ -61,7 +61,7 @@ seed = 3
 chunk_size = 8
 
 [plant]
-n_modes = 2
+modes = 2
 
 [horizon]
 t_end = "0.05 ms"

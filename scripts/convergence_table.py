@@ -19,6 +19,7 @@ import numpy as np
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.modes import clamped_free_betas, free_hub_betas
 from microbeam.model.params import TABLE1
+from microbeam.model.spec import ModelSpec
 
 N_MAX = 12
 MODES_SHOWN = 3
@@ -30,7 +31,7 @@ def convergence_rows(device=TABLE1, n_max: int = N_MAX, modes: int = MODES_SHOWN
     exact = free_hub_betas(device.hub_inertia_ratio, modes)
     rows = []
     for n in range(1, n_max + 1):
-        omega = HubBeamModel.from_device(device, n, "classical").frequencies_free_hub[:modes]
+        omega = HubBeamModel.from_device(device, ModelSpec(n, "classical")).frequencies_free_hub[:modes]
         rows.append((n, omega, np.sqrt(omega / scale)))
     return exact, rows
 
@@ -61,7 +62,7 @@ def convergence_table(device=TABLE1, n_max: int = N_MAX, modes: int = MODES_SHOW
 
 def one_mode_table(device=TABLE1) -> str:
     """Markdown table: locked vs free-hub first frequency, N = 1 model against exact values."""
-    m = HubBeamModel.from_device(device, 1, "classical")
+    m = HubBeamModel.from_device(device, ModelSpec(1, "classical"))
     scale = device.clamped_frequency_scale
     locked_exact = clamped_free_betas(1)[0] ** 2 * scale
     free_exact = free_hub_betas(device.hub_inertia_ratio, 1)[0] ** 2 * scale

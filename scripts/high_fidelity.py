@@ -47,6 +47,7 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import TABLE1
 from microbeam.model.plant import Plant
 from microbeam.model.scenario import load_config
+from microbeam.model.spec import ModelSpec
 from microbeam.robustness import critical_perturbations
 from microbeam.simulate import initial_state, simulate
 
@@ -72,15 +73,15 @@ def _settling(t: np.ndarray, x: np.ndarray, target: float, band: float) -> float
 
 def study(device, gains: Gains, name: str) -> dict:
     """Every metric of the module docstring for one device."""
-    period = 2 * np.pi / HubBeamModel.from_device(device, 1).frequencies_locked[0]
+    period = 2 * np.pi / HubBeamModel.from_device(device, ModelSpec(1)).frequencies_locked[0]
     q0 = 1e-7 / TABLE1.thickness * device.thickness  # the paper's q_f(0), relative to the thickness
     rows = []
     for kinetics, nonlinearity, n, design_nl in PLANTS:
-        design = HubBeamModel.from_device(device, 1, nonlinearity=design_nl)
+        design = HubBeamModel.from_device(device, ModelSpec(1, nonlinearity=design_nl))
         ctrl = design_controlled_lagrangian(design, gains)
         undamped = design_controlled_lagrangian(design, gains.replace(omegabar=0.0))
         slew = design_controlled_lagrangian(design, gains, target_angle=1.0)
-        plant = Plant.from_device(device, n, kinetics=kinetics, nonlinearity=nonlinearity)
+        plant = Plant.from_device(device, ModelSpec(n, kinetics=kinetics, nonlinearity=nonlinearity))
         x0 = initial_state(plant, q_f=q0)
         row: dict = {"kinetics": kinetics, "nonlinearity": nonlinearity, "n_modes": n,
                      "design_nonlinearity": design_nl}

@@ -28,9 +28,16 @@ from microbeam.feedback import FeedbackLaw
 from microbeam.integrate import HubProfile, SolverOptions, Status, run_method, state_derivatives
 from microbeam.model.kinetics import kinetic_energy_at
 from microbeam.model.plant import Plant, as_plant
+from microbeam.model.spec import Kinetics, ModelSpec, Nonlinearity
 from microbeam.scaling import Scales
 
-__all__ = ["MOTION_KINDS", "HubMotion", "simulate_prescribed"]
+__all__ = ["MOTION_KINDS", "PRESCRIBED_DEFAULTS", "HubMotion", "simulate_prescribed"]
+
+#: The model a prescribed-motion run (``microbeam spinup``) uses where neither a flag nor the scenario
+#: says otherwise: ``full`` kinetics and the ``inextensible`` cubic, the rotating-frame model the
+#: spin-up tests (docs/theory/kinematics.md). The one place where a command's defaults differ from
+#: ``ModelSpec()`` (docs/cli.md).
+PRESCRIBED_DEFAULTS = ModelSpec(kinetics=Kinetics.FULL, nonlinearity=Nonlinearity.INEXTENSIBLE)
 
 #: Prescribed hub motions: kind -> (meaning of ``value``, its unit).
 MOTION_KINDS: dict[str, tuple[str, str]] = {

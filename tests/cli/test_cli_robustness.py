@@ -111,7 +111,8 @@ def test_robustness_bad_grid(cli_error):
 
 
 def test_robustness_bad_modes(cli_error):
-    cli_error(["robustness", "--param", "length", "--modes", "0"], 2, "--modes 0 must be >= 1")
+    cli_error(["robustness", "--param", "length", "--modes", "0"], 2,
+              "n_modes = 0 must be a positive integer")
 
 
 # ------------------------------------------------------------------------------------------------

@@ -14,13 +14,14 @@ from microbeam.closed_loop import linearize
 from microbeam.control import LQR, PD, design_lqr, design_pd
 from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
+from microbeam.model.spec import ModelSpec
 from microbeam.scaling import Scales
 
 
 @pytest.fixture(scope="module")
 def model2() -> HubBeamModel:
     """The two-mode Table-1 model (the baselines design on any N)."""
-    return HubBeamModel.from_device(n_modes=2)
+    return HubBeamModel.from_device(spec=ModelSpec(2))
 
 
 @pytest.fixture(scope="module")

@@ -19,6 +19,7 @@ from microbeam.control.certificate import convex_interval
 from microbeam.errors import GainConditionError, ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import TABLE1
+from microbeam.model.spec import ModelSpec
 from microbeam.model.theories import with_length_scale
 from microbeam.scaling import Scales
 
@@ -26,7 +27,7 @@ NAMES = ["eq22", "eq23", "eq24", "eq25", "eq26_eps", "eq26_a3", "eq26_det", "eq2
 
 #: The ``paper`` theory with a large length scale: the l^2 part of the quartic energy of eq. (1)
 #: is negative and wins, so the beam softens (K2 > 0 in eq. 4's sign convention).
-SOFT = HubBeamModel.from_device(with_length_scale(TABLE1, "paper", 5e-4), 1, "paper")
+SOFT = HubBeamModel.from_device(with_length_scale(TABLE1, "paper", 5e-4), ModelSpec(1, "paper"))
 
 
 def paper_conditions(model: HubBeamModel, gains: Gains) -> dict[str, float]:
@@ -166,7 +167,7 @@ def test_condition_units_are_dimensionally_right(name, ureg, model):
 
 def test_check_gains_refuses_bad_inputs(model):
     with pytest.raises(ParameterError, match="n_modes = 2"):
-        check_gains(HubBeamModel.from_device(n_modes=2), DEFAULT_GAINS)
+        check_gains(HubBeamModel.from_device(spec=ModelSpec(2)), DEFAULT_GAINS)
     with pytest.raises(ParameterError, match=r"microbeam\.Gains"):
         check_gains(model, (1, 1, 1))
 

@@ -23,6 +23,7 @@ from microbeam.feedback import FeedbackLaw, embed_coordinates
 from microbeam.integrate import PolySystem
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
+from microbeam.model.spec import ModelSpec
 from microbeam.scaling import Scales
 
 
@@ -89,7 +90,7 @@ def nondim(a_si: np.ndarray, model: HubBeamModel) -> np.ndarray:
 @pytest.mark.parametrize("n_modes", [1, 3])
 def test_nondim_rhs_equals_si_equations_of_motion(n_modes, model):
     """The polynomial system the integrators run is eq. (4) + the torque, rescaled."""
-    plant = Plant.from_device(n_modes=n_modes).perturbed("length", -0.05)
+    plant = Plant.from_device(spec=ModelSpec(n_modes)).perturbed("length", -0.05)
     ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS, target_angle=1e-3)
     law = ctrl.feedback_law(n_modes)
     loop = nondim_system(plant, law)
@@ -127,7 +128,7 @@ def test_nondim_mass_matrix_is_order_one(model):
 def test_nondim_system_refuses_mismatched_law_and_bad_plant(model):
     law = design_controlled_lagrangian(model, DEFAULT_GAINS).feedback_law(1)
     with pytest.raises(ParameterError, match=r"feedback_law\(2\)"):
-        nondim_system(Plant.from_device(n_modes=2), law)
+        nondim_system(Plant.from_device(spec=ModelSpec(2)), law)
     with pytest.raises(ParameterError, match="plant must be"):
         as_plant("table1")
     p = Plant.from_model(model)
@@ -150,7 +151,7 @@ def test_embed_coordinates():
 
 @pytest.mark.parametrize("n_modes", [1, 2, 3])
 def test_linearize_shape_and_direct_si_construction(n_modes, model):
-    plant = Plant.from_device(n_modes=n_modes)
+    plant = Plant.from_device(spec=ModelSpec(n_modes))
     ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS, target_angle=2e-3)
     lin = linearize(plant, ctrl)
     n = 2 * (n_modes + 1)
@@ -179,7 +180,7 @@ def test_linearize_perturbed_plant_uses_plant_matrices(model, ctrl):
 
 
 def test_linearize_matches_jacobian_of_nonlinear_rhs(model):
-    plant = Plant.from_device(n_modes=2)
+    plant = Plant.from_device(spec=ModelSpec(2))
     ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS, target_angle=1e-3)
     law = ctrl.feedback_law(2)
     sc = Scales.from_model(plant.model)
@@ -214,7 +215,7 @@ def test_linearize_any_controller(kind, model):
     ctrl = {"cl": lambda m: design_controlled_lagrangian(m, DEFAULT_GAINS, target_angle=1e-3),
             "pd": lambda m: design_pd(m, 1.3, 0.4, target_angle=1e-3),
             "lqr": lambda m: design_lqr(m, target_angle=1e-3)}[kind](model)
-    plant = Plant.from_device(n_modes=2)
+    plant = Plant.from_device(spec=ModelSpec(2))
     lin = linearize(plant, ctrl)
     assert lin.state_matrix.shape == (6, 6)
     assert np.all(np.isfinite(lin.eigenvalues))

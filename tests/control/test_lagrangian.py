@@ -20,6 +20,7 @@ from microbeam.control import (
 )
 from microbeam.errors import GainConditionError, ParameterError
 from microbeam.model.assembly import HubBeamModel
+from microbeam.model.spec import ModelSpec
 
 W = np.array([0.0, 1.0])  # the torque acts on the hub angle
 
@@ -414,7 +415,7 @@ def test_design_refuses_each_condition_of_eq26(gains, name, expression, model):
 
 
 def test_design_refuses_multi_mode_model():
-    m2 = HubBeamModel.from_device(n_modes=2)
+    m2 = HubBeamModel.from_device(spec=ModelSpec(2))
     with pytest.raises(ParameterError, match="n_modes = 2"):
         design_controlled_lagrangian(m2, DEFAULT_GAINS)
     with pytest.raises(ParameterError, match="n_modes = 2"):

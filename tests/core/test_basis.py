@@ -21,8 +21,9 @@ import pytest
 
 from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
-from microbeam.model.basis import CLAMPS, basis
+from microbeam.model.basis import basis
 from microbeam.model.params import TABLE1
+from microbeam.model.spec import Clamp, ModelSpec
 from microbeam.model.theories import with_length_scale
 
 #: Exact omega_1..3 [rad/s] of the Table 1 device (h = 3 um) for h/l = 1, 2, 4.
@@ -45,7 +46,8 @@ def test_kong_clamp_converges_to_the_exact_kong_beam(h_over_l):
     exact = np.array(EXACT[h_over_l]["K"])
     errs = []
     for n in (4, 8, 16):
-        w = HubBeamModel.from_device(device(h_over_l), n, "strain-gradient", clamp="kong").frequencies_locked
+        spec = ModelSpec(n, "strain-gradient", clamp="kong")
+        w = HubBeamModel.from_device(device(h_over_l), spec).frequencies_locked
         errs.append((w[:3] - exact) / exact)
     errs = np.array(errs)
     assert np.all(errs > -2e-11)  # upper bounds (to the exact values' 12 digits)
@@ -57,7 +59,7 @@ def test_kong_clamp_converges_to_the_exact_kong_beam(h_over_l):
 def test_natural_clamp_bounds_the_natural_beam_from_above(h_over_l):
     exact = np.array(EXACT[h_over_l]["N"])
     for n in (3, 16):
-        w = HubBeamModel.from_device(device(h_over_l), n, "strain-gradient").frequencies_locked[:3]
+        w = HubBeamModel.from_device(device(h_over_l), ModelSpec(n, "strain-gradient")).frequencies_locked[:3]
         err = (w - exact) / exact
         assert np.all(err >= 0) and np.all(err <= [2e-8, 2e-7, 5e-7])
 
@@ -65,8 +67,8 @@ def test_natural_clamp_bounds_the_natural_beam_from_above(h_over_l):
 def test_the_two_clamps_differ_by_the_boundary_layer_length():
     """Kong's clamp stiffens the fundamental by about 2 sqrt(c33/c22) / L (0.30 % here, h/l = 1)."""
     d = device(1)
-    kong = HubBeamModel.from_device(d, 8, "strain-gradient", clamp="kong").frequencies_locked[0]
-    nat = HubBeamModel.from_device(d, 8, "strain-gradient").frequencies_locked[0]
+    kong = HubBeamModel.from_device(d, ModelSpec(8, "strain-gradient", clamp="kong")).frequencies_locked[0]
+    nat = HubBeamModel.from_device(d, ModelSpec(8, "strain-gradient")).frequencies_locked[0]
     assert kong / nat - 1 == pytest.approx(EXACT[1]["K"][0] / EXACT[1]["N"][0] - 1, rel=1e-5)
     assert 2.9e-3 < kong / nat - 1 < 3.1e-3
 
@@ -86,7 +88,7 @@ def test_kong_basis_satisfies_its_clamp_and_is_orthonormal():
 
 
 def test_kong_model_keeps_the_rest_of_the_physics():
-    m = HubBeamModel.from_device(device(1), 3, "strain-gradient", clamp="kong", kinetics="full")
+    m = HubBeamModel.from_device(device(1), ModelSpec(3, "strain-gradient", clamp="kong", kinetics="full"))
     assert m.clamp == "kong" and m.summary()["clamp"] == "kong"
     np.testing.assert_allclose(m.mass_matrix[:-1, :-1], TABLE1.beam_mass * np.eye(3), rtol=1e-12,
                                atol=1e-14 * TABLE1.beam_mass)
@@ -95,10 +97,10 @@ def test_kong_model_keeps_the_rest_of_the_physics():
 
 
 def test_clamp_errors():
-    assert CLAMPS == ("natural", "kong")
+    assert Clamp.names() == ("natural", "kong")
     with pytest.raises(ParameterError, match="Unknown clamp 'hinged'; valid clamps are natural, kong"):
-        HubBeamModel.from_device(TABLE1, 1, clamp="hinged")
+        HubBeamModel.from_device(TABLE1, ModelSpec(1, clamp="hinged"))
     with pytest.raises(ParameterError, match=r"clamp='kong' needs one device with a higher-order rigidity"):
-        HubBeamModel.from_device(TABLE1, 1, "paper", clamp="kong")
+        HubBeamModel.from_device(TABLE1, ModelSpec(1, "paper", clamp="kong"))
     with pytest.raises(ParameterError, match=r"clamp='kong' needs a finite boundary-layer parameter"):
         basis(2, "kong")

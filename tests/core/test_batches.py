@@ -13,6 +13,7 @@ from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import TABLE1, Device
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 
 DELTAS = {"length": np.array([-0.05, 0.0, 0.04]), "youngs_modulus": np.array([0.02, -0.03, 0.0])}
 
@@ -64,14 +65,14 @@ def test_relative_changes_are_checked_lane_by_lane():
 @pytest.mark.parametrize(("n_modes", "theory"), [(1, "paper"), (3, "couple-stress")])
 def test_model_of_a_device_batch_is_the_scalar_models(n_modes, theory):
     d = TABLE1.replace(length_scale=1e-6).with_changes(DELTAS)
-    m = HubBeamModel.from_device(d, n_modes, theory)
+    m = HubBeamModel.from_device(d, ModelSpec(n_modes, theory))
     n = n_modes + 1
     assert m.batch_shape == (3,) and m.mass_matrix.shape == (3, n, n)
     assert m.quartic.shape == (3, *(n_modes,) * 4)
     np.testing.assert_allclose(m.tip, 2.0 * (-1.0) ** np.arange(n_modes), rtol=1e-14)  # shared: modes only
     for i in range(3):
         ref = HubBeamModel.from_device(TABLE1.replace(length_scale=1e-6).with_changes(lane_changes(i)),
-                                       n_modes, theory)
+                                       ModelSpec(n_modes, theory))
         for name in ("mass_matrix", "stiffness", "quartic", "frequencies_locked", "frequencies_free_hub"):
             want = np.asarray(getattr(ref, name))
             np.testing.assert_allclose(np.asarray(getattr(m, name))[i], want, rtol=1e-13,
@@ -86,7 +87,7 @@ def test_model_of_a_device_batch_is_the_scalar_models(n_modes, theory):
 
 
 def test_plant_batch_take_and_modes():
-    nominal = Plant.from_device(TABLE1, 2)
+    nominal = Plant.from_device(TABLE1, ModelSpec(2))
     batch = nominal.with_changes(DELTAS)
     assert batch.batch_shape == (3,) and batch.nominal == TABLE1
     assert dict(batch.perturbation).keys() == {"length", "youngs_modulus"}

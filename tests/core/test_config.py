@@ -11,6 +11,7 @@ from microbeam.errors import ConfigError, ParameterError, UnitError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import TABLE1, Device
 from microbeam.model.scenario import Scenario, load_config, parse_quantity, scenario_from_dict
+from microbeam.model.spec import ModelSpec
 
 FULL_TOML = """
 [device]
@@ -262,7 +263,7 @@ def test_every_theory_accepted(theory):
     d = sc.device
     assert (d.length_scale, d.l0, d.l1, d.l2) == pytest.approx((1.5e-6, 0.5e-6, 1e-6, 2e-6), rel=1e-14)
     assert d.poisson_ratio == 0.3
-    m = HubBeamModel.from_device(d, sc.modes, sc.theory)
+    m = HubBeamModel.from_device(d, ModelSpec(sc.modes, sc.theory))
     assert m.theory == theory and m.n_modes == 2 and m.stiffness.shape == (2, 2)
     b, sigma = _beta1_sigma1()
     L, h, nu = d.length, d.thickness, d.poisson_ratio

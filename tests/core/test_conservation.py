@@ -19,12 +19,13 @@ from microbeam.integrate import SolverOptions, run_method
 from microbeam.model.kinetics import angular_momentum, kinetic_energy_at
 from microbeam.model.params import TABLE1
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 
 DEVICE = dataclasses.replace(TABLE1, hub_radius=25e-6, tip_mass=2e-12)
 
 
 def _free_run(kinetics: str, nonlinearity: str, n_modes: int, rtol: float, method: str = "dopri5"):
-    plant = Plant.from_device(DEVICE, n_modes=n_modes, kinetics=kinetics, nonlinearity=nonlinearity)
+    plant = Plant.from_device(DEVICE, ModelSpec(n_modes, kinetics=kinetics, nonlinearity=nonlinearity))
     model = plant.model
     n = model.n_dof
     zero = np.zeros(n)

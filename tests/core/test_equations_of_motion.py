@@ -26,12 +26,13 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.kinetics import kinetic_energy_at, mass_matrix_at
 from microbeam.model.params import TABLE1
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.scaling import Scales
 
 
 def _plant(kinetics: str, n_modes: int, nonlinearity: str = "stretching") -> Plant:
     device = dataclasses.replace(TABLE1, hub_radius=20e-6, tip_mass=1e-12)
-    return Plant.from_device(device, n_modes=n_modes, kinetics=kinetics, nonlinearity=nonlinearity)
+    return Plant.from_device(device, ModelSpec(n_modes, kinetics=kinetics, nonlinearity=nonlinearity))
 
 
 def _lagrange_residual(plant: Plant, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
@@ -56,7 +57,7 @@ def _lagrange_residual(plant: Plant, q: np.ndarray, qd: np.ndarray, qdd: np.ndar
 def test_rhs_is_lagrange_of_the_kinetic_energy(kinetics: str, n_modes: int) -> None:
     plant = _plant(kinetics, n_modes, "inextensible" if kinetics == "full" else "stretching")
     model = plant.model
-    design = HubBeamModel.from_device(model.device, 1)  # the law is designed with eq. 2
+    design = HubBeamModel.from_device(model.device, ModelSpec(1))  # the law is designed with eq. 2
     law = design_controlled_lagrangian(design, DEFAULT_GAINS).feedback_law(n_modes)
     loop = nondim_system(plant, law)
     sc = loop.scales
@@ -83,7 +84,7 @@ def test_rhs_is_lagrange_of_the_kinetic_energy(kinetics: str, n_modes: int) -> N
 def test_prescribed_motion_torque_is_lagrange() -> None:
     """Under a prescribed hub motion the reported torque balances the hub row of Lagrange's equations."""
     plant = _plant("full", 2, "inextensible")
-    design = HubBeamModel.from_device(plant.model.device, 1)
+    design = HubBeamModel.from_device(plant.model.device, ModelSpec(1))
     law = design_controlled_lagrangian(design, DEFAULT_GAINS).feedback_law(2)
     loop = nondim_system(plant, law)
     sysm = dataclasses.replace(loop.system, profile=HubProfile.spin_up(40.0, 5.0))

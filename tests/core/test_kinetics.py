@@ -28,6 +28,7 @@ from microbeam.model.kinetics import (
 )
 from microbeam.model.modes import tip_mass_betas
 from microbeam.model.params import TABLE1, Device
+from microbeam.model.spec import ModelSpec
 
 XI = sp.Symbol("xi", real=True)
 
@@ -133,8 +134,9 @@ def test_paper_kinetics_is_eq2_and_the_mass_is_constant(model):
 
 @pytest.mark.parametrize("kinetics", ["conventional", "full"])
 def test_rotation_terms_are_second_order_so_m0_is_the_paper_mass(kinetics):
-    full = HubBeamModel.from_device(TABLE1.replace(tip_mass=1e-9, hub_radius=20e-6), 3, kinetics=kinetics)
-    paper = HubBeamModel.from_device(TABLE1.replace(tip_mass=1e-9, hub_radius=20e-6), 3)
+    full = HubBeamModel.from_device(TABLE1.replace(tip_mass=1e-9, hub_radius=20e-6),
+                                    ModelSpec(3, kinetics=kinetics))
+    paper = HubBeamModel.from_device(TABLE1.replace(tip_mass=1e-9, hub_radius=20e-6), ModelSpec(3))
     np.testing.assert_array_equal(full.mass_matrix, paper.mass_matrix)
     q = np.array([2e-6, -1e-7, 3e-8, 0.0])
     m = mass_matrix_at(full.inertia, q)
@@ -143,10 +145,11 @@ def test_rotation_terms_are_second_order_so_m0_is_the_paper_mass(kinetics):
 
 
 def test_hub_radius_and_tip_mass_enter_continuously():
-    base = HubBeamModel.from_device(TABLE1, 2, kinetics="full")
+    base = HubBeamModel.from_device(TABLE1, ModelSpec(2, kinetics="full"))
     for eps in (1e-6, 1e-9):
         small = HubBeamModel.from_device(TABLE1.replace(hub_radius=eps * TABLE1.length,
-                                                        tip_mass=eps * TABLE1.beam_mass), 2, kinetics="full")
+                                                        tip_mass=eps * TABLE1.beam_mass),
+                                         ModelSpec(2, kinetics="full"))
         for a, b in ((small.mass_matrix[:-1, :-1], base.mass_matrix[:-1, :-1]),
                      (small.mass_matrix[:-1, -1], base.mass_matrix[:-1, -1]),
                      (small.inertia.Kc, base.inertia.Kc), (small.inertia.Ct, base.inertia.Ct)):
@@ -160,7 +163,7 @@ def test_tip_mass_frequencies_converge_to_the_exact_equation(mu):
     exact = tip_mass_betas(mu, 2) ** 2 * device.clamped_frequency_scale
     errs = []
     for n in (4, 8, 12):
-        w = HubBeamModel.from_device(device, n, "classical").frequencies_locked[:2]
+        w = HubBeamModel.from_device(device, ModelSpec(n, "classical")).frequencies_locked[:2]
         errs.append((w - exact) / exact)
     errs = np.array(errs)
     assert np.all(errs >= -1e-12)  # Rayleigh-Ritz bounds from above
@@ -190,7 +193,7 @@ def krb_like_device() -> Device:
 def test_in_plane_frequencies_on_a_spinning_hub_match_the_published_table(gamma):
     d = krb_like_device()
     scale = d.clamped_frequency_scale  # sqrt(EI / (rhoA L^4))
-    m = HubBeamModel.from_device(d, 12, "classical", kinetics="full", nonlinearity="inextensible")
+    m = HubBeamModel.from_device(d, ModelSpec(12, "classical", kinetics="full", nonlinearity="inextensible"))
     lam = m.frequencies_rotating(gamma * scale)[:3] / scale
     published = np.sqrt(np.array(FLAPWISE[gamma]) ** 2 - gamma**2)
     np.testing.assert_allclose(lam, published, rtol=2e-4)  # the table's 5 digits
@@ -199,22 +202,22 @@ def test_in_plane_frequencies_on_a_spinning_hub_match_the_published_table(gamma)
 def test_conventional_kinetics_softens_to_the_critical_speed():
     d = krb_like_device()
     scale = d.clamped_frequency_scale
-    m = HubBeamModel.from_device(d, 8, "classical", kinetics="conventional")
+    m = HubBeamModel.from_device(d, ModelSpec(8, "classical", kinetics="conventional"))
     lam1 = m.frequencies_rotating(2.0 * scale)[0] / scale
     assert lam1 == pytest.approx(math.sqrt(1.87510407**4 - 4.0), rel=1e-7)
     assert m.frequencies_rotating(3.6 * scale)[0] < 0  # beyond gamma = (beta_1 L)^2 = 3.516
-    paper = HubBeamModel.from_device(d, 8, "classical")
+    paper = HubBeamModel.from_device(d, ModelSpec(8, "classical"))
     np.testing.assert_array_equal(paper.frequencies_rotating(50.0), paper.frequencies_locked)
 
 
 def test_zero_rate_gives_the_locked_frequencies():
     for kin in KINETICS:
-        m = HubBeamModel.from_device(TABLE1, 4, kinetics=kin)
+        m = HubBeamModel.from_device(TABLE1, ModelSpec(4, kinetics=kin))
         np.testing.assert_allclose(m.frequencies_rotating(0.0), m.frequencies_locked, rtol=1e-13)
 
 
 def test_angular_momentum_is_the_hub_row_of_m_qdot():
-    m = HubBeamModel.from_device(TABLE1, 2, kinetics="full")
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(2, kinetics="full"))
     q, qd = np.array([1e-6, 2e-7, 0.1]), np.array([0.01, -0.02, 3.0])
     h = angular_momentum(m.inertia, q, qd)
     assert h == pytest.approx(mass_matrix_at(m.inertia, q)[-1] @ qd, rel=1e-14)
@@ -222,25 +225,26 @@ def test_angular_momentum_is_the_hub_row_of_m_qdot():
 
 def test_inextensible_nonlinearity_is_the_curvature_expansion():
     """1/2 EI int kappa^2 with kappa = w''(1 + w'^2/2): the quartic is 1/2 EI int w''^2 w'^2."""
-    m = HubBeamModel.from_device(TABLE1, 2, "classical", nonlinearity="inextensible")
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(2, "classical", nonlinearity="inextensible"))
     ei = TABLE1.youngs_modulus * TABLE1.second_moment
     ints = modal_integrals(2)
     L = TABLE1.length
     np.testing.assert_allclose(m.quartic, 0.5 * ei * ints.q1122 / L**5, rtol=1e-14)
-    lin = HubBeamModel.from_device(TABLE1, 2, "classical", nonlinearity="linear")
+    lin = HubBeamModel.from_device(TABLE1, ModelSpec(2, "classical", nonlinearity="linear"))
     assert not lin.quartic.any()
     np.testing.assert_array_equal(lin.stiffness, m.stiffness)
     # a cantilever's curvature nonlinearity is orders of magnitude below mid-plane stretching
-    stretching = HubBeamModel.from_device(TABLE1, 1, "classical")
-    ratio = HubBeamModel.from_device(TABLE1, 1, "classical", nonlinearity="inextensible").K2 / stretching.K2
+    stretching = HubBeamModel.from_device(TABLE1, ModelSpec(1, "classical"))
+    inextensible = HubBeamModel.from_device(TABLE1, ModelSpec(1, "classical", nonlinearity="inextensible"))
+    ratio = inextensible.K2 / stretching.K2
     assert 0 < ratio < 1e-4
 
 
 def test_unknown_options_are_refused():
     with pytest.raises(ParameterError, match="Unknown kinetics 'fast'; valid kinetics are paper, conv"):
-        HubBeamModel.from_device(TABLE1, 1, kinetics="fast")
+        HubBeamModel.from_device(TABLE1, ModelSpec(1, kinetics="fast"))
     with pytest.raises(ParameterError, match="Unknown nonlinearity 'cubic'; valid nonlinearities are"):
-        HubBeamModel.from_device(TABLE1, 1, nonlinearity="cubic")
+        HubBeamModel.from_device(TABLE1, ModelSpec(1, nonlinearity="cubic"))
     with pytest.raises(ParameterError, match=r"Device.tip_mass = -1.0 kg is a mass and must be >= 0"):
         TABLE1.replace(tip_mass=-1.0)
     with pytest.raises(ParameterError, match=r"Device.hub_radius = -1.0 m is a radius and must be >= 0"):

@@ -21,6 +21,7 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.integrals import modal_integrals
 from microbeam.model.modes import clamped_free_betas, free_hub_betas
 from microbeam.model.params import TABLE1
+from microbeam.model.spec import ModelSpec
 
 ROOT = Path(__file__).resolve().parents[2]  # the repository root (tests/core/..)
 DPS = 40
@@ -166,7 +167,7 @@ def test_integration_by_parts_identities_n12():
 # Mass matrix, K1, K2 (eq. 4)
 # --------------------------------------------------------------------------------------------------
 def test_mass_matrix_table1_one_mode():
-    m = HubBeamModel.from_device(TABLE1, 1)
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(1))
     d = TABLE1
     rho_a, L = d.density * d.width * d.thickness, d.length
     b1 = clamped_free_betas(1)[0]
@@ -181,7 +182,7 @@ def test_mass_matrix_table1_one_mode():
 
 @pytest.mark.parametrize("n", [2, 5])
 def test_mass_matrix_n_modes(n):
-    m = HubBeamModel.from_device(TABLE1, n, "classical")
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(n, "classical"))
     d = TABLE1
     rho_a, L = d.mass_per_length, d.length
     b = clamped_free_betas(n)
@@ -193,12 +194,12 @@ def test_mass_matrix_n_modes(n):
     assert m.n_dof == n + 1
     # the mass matrix does not depend on the theory
     for theory in ("paper", "couple-stress", "strain-gradient"):
-        other = HubBeamModel.from_device(TABLE1.replace(length_scale=1e-6, l0=1e-6), n, theory)
+        other = HubBeamModel.from_device(TABLE1.replace(length_scale=1e-6, l0=1e-6), ModelSpec(n, theory))
         np.testing.assert_array_equal(other.mass_matrix, m.mass_matrix)
 
 
 def test_k1_k2_table1():
-    m = HubBeamModel.from_device(TABLE1, 1)  # default theory "paper", l = 0
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(1))  # default theory "paper", l = 0
     d = TABLE1
     ei, ea, L = d.youngs_modulus * d.second_moment, d.youngs_modulus * d.area, d.length
     b1 = clamped_free_betas(1)[0]
@@ -214,7 +215,7 @@ def test_k1_k2_table1():
 
 
 def test_eq4_force_convention_one_mode():
-    m = HubBeamModel.from_device(TABLE1, 1)
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(1))
     q = np.array([2e-6, 0.3])
     g = m.elastic_force(q)
     assert g[0] == pytest.approx(m.K1 * q[0] - m.K2 * q[0] ** 3, rel=1e-14)
@@ -224,7 +225,7 @@ def test_eq4_force_convention_one_mode():
 
 
 def test_k1_k2_only_for_one_mode():
-    m = HubBeamModel.from_device(TABLE1, 2)
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(2))
     with pytest.raises(ParameterError, match="K1 is defined for the one-mode model"):
         _ = m.K1
     with pytest.raises(ParameterError, match="K2 is defined for the one-mode model"):
@@ -240,7 +241,7 @@ def test_k1_k2_only_for_one_mode():
     ],
 )
 def test_quartic_tensor_fully_symmetric(theory, changes):
-    m = HubBeamModel.from_device(TABLE1.replace(**changes), 3, theory)
+    m = HubBeamModel.from_device(TABLE1.replace(**changes), ModelSpec(3, theory))
     q = m.quartic
     for p in itertools.permutations(range(4)):  # symmetric to round-off
         np.testing.assert_allclose(np.transpose(q, p), q, rtol=0, atol=1e-14 * np.abs(q).max())
@@ -253,7 +254,7 @@ def test_paper_theory_assembly_matches_exact_integrals_n2():
     """K and Q of eq. (1) with l > 0, assembled from the exact N = 2 integrals."""
     l = 3e-6
     d = TABLE1.replace(length_scale=l)
-    m = HubBeamModel.from_device(d, 2, "paper")
+    m = HubBeamModel.from_device(d, ModelSpec(2, "paper"))
     ref = _exact_integrals(2)
     L, ei, ea = d.length, d.youngs_modulus * d.second_moment, d.youngs_modulus * d.area
     k = ei / L**3 * (ref["d2d2"] + (l / L) ** 2 * ref["d2d4"])
@@ -285,7 +286,7 @@ def _fd_gradient(f, q: np.ndarray, h: float) -> np.ndarray:
     ],
 )
 def test_elastic_force_is_gradient_of_potential(theory, changes):
-    m = HubBeamModel.from_device(TABLE1.replace(**changes), 3, theory)
+    m = HubBeamModel.from_device(TABLE1.replace(**changes), ModelSpec(3, theory))
     rng = np.random.default_rng(1234)
     h = TABLE1.thickness
     for _ in range(5):
@@ -302,7 +303,7 @@ def test_elastic_force_is_gradient_of_potential(theory, changes):
 
 
 def test_energies_batched_and_kinetic():
-    m = HubBeamModel.from_device(TABLE1, 3)
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(3))
     rng = np.random.default_rng(7)
     q = rng.normal(scale=1e-6, size=(4, 2, 4))
     u = m.potential_energy(q)
@@ -320,13 +321,13 @@ def test_energies_batched_and_kinetic():
 
 
 def test_tip_deflection():
-    m = HubBeamModel.from_device(TABLE1, 3)
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(3))
     q = np.array([1e-6, 2e-7, -3e-8, 0.5])
     assert m.tip_deflection(q) == pytest.approx(2 * (1e-6 - 2e-7 - 3e-8), rel=1e-12)
 
 
 def test_wrong_state_shape():
-    m = HubBeamModel.from_device(TABLE1, 2)
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(2))
     for fn in (m.elastic_force, m.potential_energy, m.kinetic_energy, m.tip_deflection):
         with pytest.raises(ParameterError, match=r"q has 2 entries .* n_dof = 3"):
             fn(np.zeros(2))
@@ -334,15 +335,15 @@ def test_wrong_state_shape():
 
 def test_from_device_errors():
     with pytest.raises(ParameterError, match=r"device must be a microbeam\.Device, got dict"):
-        HubBeamModel.from_device(TABLE1.to_dict(), 1)  # type: ignore[arg-type]
+        HubBeamModel.from_device(TABLE1.to_dict(), ModelSpec(1))  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="must be a positive integer"):
-        HubBeamModel.from_device(TABLE1, 0)
+        HubBeamModel.from_device(TABLE1, ModelSpec(0))
     with pytest.raises(ParameterError, match="Unknown theory 'euler'; valid theories are paper"):
-        HubBeamModel.from_device(TABLE1, 1, "euler")
+        HubBeamModel.from_device(TABLE1, ModelSpec(1, "euler"))
 
 
 def test_model_arrays_read_only_and_rebuild():
-    m = HubBeamModel.from_device(TABLE1, 2, "couple-stress")
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(2, "couple-stress"))
     for a in (m.mass_matrix, m.stiffness, m.quartic, m.tip):
         with pytest.raises(ValueError, match="read-only"):
             a[(0,) * a.ndim] = 1.0
@@ -354,11 +355,11 @@ def test_model_arrays_read_only_and_rebuild():
 
 
 def test_summary_is_json_serialisable():
-    s1 = HubBeamModel.from_device(TABLE1, 1).summary()
+    s1 = HubBeamModel.from_device(TABLE1, ModelSpec(1)).summary()
     json.dumps(s1)
     assert s1["K2"] < 0 and s1["n_modes"] == 1
     assert s1["frequencies_locked_hz"][0] == pytest.approx(s1["frequencies_locked_rad_s"][0] / (2 * math.pi))
-    s2 = HubBeamModel.from_device(TABLE1, 2).summary()
+    s2 = HubBeamModel.from_device(TABLE1, ModelSpec(2)).summary()
     assert "K1" not in s2 and len(s2["frequencies_free_hub_rad_s"]) == 2
 
 
@@ -366,7 +367,7 @@ def test_summary_is_json_serialisable():
 # Natural frequencies
 # --------------------------------------------------------------------------------------------------
 def test_locked_frequencies_classical_n6():
-    m = HubBeamModel.from_device(TABLE1, 6, "classical")
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(6, "classical"))
     expected = clamped_free_betas(6) ** 2 * TABLE1.clamped_frequency_scale
     np.testing.assert_allclose(m.frequencies_locked, expected, rtol=1e-10)
     assert m.omega1 == pytest.approx(expected[0], rel=1e-12)
@@ -384,7 +385,8 @@ def test_free_hub_frequencies_converge_from_above(j):
         TABLE1 if j is None else TABLE1.replace(hub_inertia=j * TABLE1.mass_per_length * TABLE1.length**3)
     )
     exact = free_hub_betas(device.hub_inertia_ratio, 12)
-    by_n = {n: _free_betas_of_model(HubBeamModel.from_device(device, n, "classical")) for n in range(1, 13)}
+    by_n = {n: _free_betas_of_model(HubBeamModel.from_device(device, ModelSpec(n, "classical")))
+            for n in range(1, 13)}
     for n, bl in by_n.items():
         assert bl.shape == (n,)
         # Rayleigh-Ritz upper bounds (allowing for round-off)
@@ -400,7 +402,7 @@ def test_free_hub_frequencies_converge_from_above(j):
 def test_free_hub_above_locked_for_one_mode():
     # A free hub of finite inertia stiffens the first flexible mode of the arm relative to
     # the clamped (locked) beam (the beam swings against the hub).
-    m = HubBeamModel.from_device(TABLE1, 1, "classical")
+    m = HubBeamModel.from_device(TABLE1, ModelSpec(1, "classical"))
     assert m.frequencies_free_hub[0] > m.frequencies_locked[0]
     # N = 1 closed form: omega^2 = K1 m22 / (m11 m22 - m12^2)
     M = m.mass_matrix

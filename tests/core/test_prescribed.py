@@ -18,6 +18,7 @@ from microbeam.errors import ParameterError
 from microbeam.model.kinetics import angular_momentum
 from microbeam.model.params import TABLE1
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.prescribed import HubMotion, simulate_prescribed
 
 H_KRB = float(np.sqrt(12 * 2e-7 / 4e-4))  # A = 4e-4 m^2, I = 2e-7 m^4 -> rectangular b x h
@@ -26,7 +27,7 @@ KRB = dataclasses.replace(TABLE1, length=10.0, width=4e-4 / H_KRB, thickness=H_K
 
 
 def _krb(kinetics: str, n_modes: int = 5, nonlinearity: str = "inextensible") -> Plant:
-    return Plant.from_device(KRB, n_modes=n_modes, kinetics=kinetics, nonlinearity=nonlinearity)
+    return Plant.from_device(KRB, ModelSpec(n_modes, kinetics=kinetics, nonlinearity=nonlinearity))
 
 
 def test_krb_beam_data() -> None:
@@ -129,8 +130,8 @@ def test_spin_up_power_balance() -> None:
 
 def test_slew_angular_momentum_balance() -> None:
     """The torque integrates to the change of angular momentum, int tau dt = H(t) - H(0)."""
-    plant = Plant.from_device(dataclasses.replace(TABLE1, hub_radius=20e-6), n_modes=2, kinetics="full",
-                              nonlinearity="inextensible")
+    plant = Plant.from_device(dataclasses.replace(TABLE1, hub_radius=20e-6),
+                              ModelSpec(2, kinetics="full", nonlinearity="inextensible"))
     w1 = plant.model.frequencies_locked[0]
     period = 2 * np.pi / w1
     ds = simulate_prescribed(plant, HubMotion("slew", 1.0, 10 * period), 15 * period, n_save=8001)

@@ -14,10 +14,10 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.integrals import modal_integrals
 from microbeam.model.modes import clamped_free_betas
 from microbeam.model.params import TABLE1, Device
+from microbeam.model.spec import ModelSpec, Theory
 from microbeam.model.theories import (
     THEORIES,
     EnergyCoefficients,
-    check_theory,
     energy_coefficients,
     with_length_scale,
 )
@@ -30,7 +30,7 @@ SIZE_THEORIES = ("paper", "couple-stress", "strain-gradient")
 def test_registry_names():
     assert tuple(THEORIES) == ALL_THEORIES
     for name in ALL_THEORIES:
-        assert check_theory(name) == name
+        assert Theory.parse(name) == name and isinstance(Theory.parse(name), Theory)
 
 
 @pytest.mark.parametrize("bad", ["foo", "Paper", "", "couple_stress"])
@@ -108,8 +108,8 @@ def test_couple_stress_frequency_ratio(l_over_h, nu):
     base = TABLE1.replace(poisson_ratio=nu)
     d = base.replace(length_scale=l_over_h * base.thickness)
     ratio = math.sqrt(1 + 6 * l_over_h**2 / (1 + nu))
-    cl = HubBeamModel.from_device(base, 3, "classical")
-    cs = HubBeamModel.from_device(d, 3, "couple-stress")
+    cl = HubBeamModel.from_device(base, ModelSpec(3, "classical"))
+    cs = HubBeamModel.from_device(d, ModelSpec(3, "couple-stress"))
     np.testing.assert_allclose(cs.frequencies_locked / cl.frequencies_locked, ratio, rtol=1e-12)
     np.testing.assert_allclose(cs.frequencies_free_hub / cl.frequencies_free_hub, ratio, rtol=1e-12)
     np.testing.assert_allclose(cs.quartic, cl.quartic, rtol=0)  # stretching is unchanged
@@ -118,8 +118,8 @@ def test_couple_stress_frequency_ratio(l_over_h, nu):
 # l -> 0 recovers the classical model -----------------------------------------------------------
 @pytest.mark.parametrize("theory", SIZE_THEORIES)
 def test_zero_length_scale_is_classical(theory):
-    cl = HubBeamModel.from_device(TABLE1, 4, "classical")
-    m = HubBeamModel.from_device(with_length_scale(TABLE1, theory, 0.0), 4, theory)
+    cl = HubBeamModel.from_device(TABLE1, ModelSpec(4, "classical"))
+    m = HubBeamModel.from_device(with_length_scale(TABLE1, theory, 0.0), ModelSpec(4, theory))
     np.testing.assert_array_equal(m.mass_matrix, cl.mass_matrix)
     np.testing.assert_array_equal(m.stiffness, cl.stiffness)
     np.testing.assert_array_equal(m.quartic, cl.quartic)
@@ -128,11 +128,11 @@ def test_zero_length_scale_is_classical(theory):
 
 @pytest.mark.parametrize("theory", SIZE_THEORIES)
 def test_length_scale_to_zero_converges_like_l_squared(theory):
-    cl = HubBeamModel.from_device(TABLE1, 4, "classical")
+    cl = HubBeamModel.from_device(TABLE1, ModelSpec(4, "classical"))
     h = TABLE1.thickness
     dk, dq = [], []
     for k in range(4):
-        m = HubBeamModel.from_device(with_length_scale(TABLE1, theory, h * 10.0**-k), 4, theory)
+        m = HubBeamModel.from_device(with_length_scale(TABLE1, theory, h * 10.0**-k), ModelSpec(4, theory))
         dk.append(np.abs(m.stiffness - cl.stiffness).max() / np.abs(cl.stiffness).max())
         dq.append(np.abs(m.quartic - cl.quartic).max() / np.abs(cl.quartic).max())
         np.testing.assert_array_equal(m.mass_matrix, cl.mass_matrix)
@@ -148,17 +148,16 @@ def test_length_scale_to_zero_converges_like_l_squared(theory):
 
 def test_strain_gradient_with_l0_l1_zero_is_couple_stress():
     for l in (0.3e-6, 3e-6, 10e-6):
-        sg = HubBeamModel.from_device(TABLE1.replace(l2=l), 4, "strain-gradient")
-        cs = HubBeamModel.from_device(TABLE1.replace(length_scale=l), 4, "couple-stress")
+        sg = HubBeamModel.from_device(TABLE1.replace(l2=l), ModelSpec(4, "strain-gradient"))
+        cs = HubBeamModel.from_device(TABLE1.replace(length_scale=l), ModelSpec(4, "couple-stress"))
         np.testing.assert_allclose(sg.stiffness, cs.stiffness, rtol=1e-15, atol=0)
         np.testing.assert_array_equal(sg.quartic, cs.quartic)
         np.testing.assert_allclose(sg.frequencies_free_hub, cs.frequencies_free_hub, rtol=1e-14)
     # ... but l0 or l1 make a difference (and stiffen)
-    base = HubBeamModel.from_device(TABLE1.replace(l2=3e-6), 4, "strain-gradient").frequencies_locked
+    sg4 = ModelSpec(4, "strain-gradient")
+    base = HubBeamModel.from_device(TABLE1.replace(l2=3e-6), sg4).frequencies_locked
     for name in ("l0", "l1"):
-        f = HubBeamModel.from_device(
-            TABLE1.replace(l2=3e-6, **{name: 1e-6}), 4, "strain-gradient"
-        ).frequencies_locked
+        f = HubBeamModel.from_device(TABLE1.replace(l2=3e-6, **{name: 1e-6}), sg4).frequencies_locked
         assert np.all(f > base * (1 + 1e-4)), name
 
 
@@ -166,8 +165,8 @@ def test_strain_gradient_with_l0_l1_zero_is_couple_stress():
 def test_paper_length_scale_softens_stretching_and_stiffens_first_mode():
     # int w'^3 w''' = -3 int w'^2 w''^2 for clamped-free w: the l^2 quartic part is -EA l^2/2 int w'^2 w''^2
     l = TABLE1.thickness
-    cl = HubBeamModel.from_device(TABLE1, 1, "classical")
-    pa = HubBeamModel.from_device(TABLE1.replace(length_scale=l), 1, "paper")
+    cl = HubBeamModel.from_device(TABLE1, ModelSpec(1, "classical"))
+    pa = HubBeamModel.from_device(TABLE1.replace(length_scale=l), ModelSpec(1, "paper"))
     ints = modal_integrals(1)
     L, EA = TABLE1.length, TABLE1.youngs_modulus * TABLE1.area
     expected = cl.quartic[0, 0, 0, 0] - EA * l**2 / (2 * L**5) * ints.q1122[0, 0, 0, 0]
@@ -188,7 +187,7 @@ def _min_eig_scaled(k: np.ndarray) -> float:
 def test_paper_stiffness_one_mode_positive_for_any_l():
     for ratio in (0.0, 0.1, 1.0, 10.0):
         d = TABLE1.replace(length_scale=ratio * TABLE1.length)
-        assert HubBeamModel.from_device(d, 1, "paper").K1 > 0
+        assert HubBeamModel.from_device(d, ModelSpec(1, "paper")).K1 > 0
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 6, 8, 12])
@@ -196,8 +195,8 @@ def test_paper_stiffness_loses_definiteness_beyond_one_over_beta_n(n):
     """K of eq. (1) is PSD for l/L <= 1/beta_N and indefinite for l/L >= 1.25/beta_N (N >= 2)."""
     bn = clamped_free_betas(n)[-1]
     L = TABLE1.length
-    ok = HubBeamModel.from_device(TABLE1.replace(length_scale=L / bn), n, "paper")
-    bad = HubBeamModel.from_device(TABLE1.replace(length_scale=1.25 * L / bn), n, "paper")
+    ok = HubBeamModel.from_device(TABLE1.replace(length_scale=L / bn), ModelSpec(n, "paper"))
+    bad = HubBeamModel.from_device(TABLE1.replace(length_scale=1.25 * L / bn), ModelSpec(n, "paper"))
     assert _min_eig_scaled(ok.stiffness) > 0
     assert _min_eig_scaled(bad.stiffness) < 0
     assert bad.frequencies_locked[0] < 0  # reported as -sqrt(|lambda|)
@@ -247,7 +246,7 @@ PROPERTY = settings(max_examples=30, deadline=None)
     theory=st.sampled_from(["classical", "couple-stress", "strain-gradient"]),
 )
 def test_mass_spd_and_stiffness_psd(device, n, theory):
-    m = HubBeamModel.from_device(device, n, theory)
+    m = HubBeamModel.from_device(device, ModelSpec(n, theory))
     _assert_spd(m.mass_matrix)
     np.testing.assert_array_equal(m.stiffness, m.stiffness.T)
     # PSD (in fact positive definite) after diagonal scaling
@@ -265,7 +264,7 @@ def test_mass_spd_and_stiffness_psd(device, n, theory):
 def test_paper_stiffness_psd_below_threshold(device, n, frac):
     # Eq. (1) as written: PSD for l / L <= 1 / beta_N (see docs/model.md for the threshold).
     d = device.replace(length_scale=frac * device.length / clamped_free_betas(n)[-1])
-    m = HubBeamModel.from_device(d, n, "paper")
+    m = HubBeamModel.from_device(d, ModelSpec(n, "paper"))
     _assert_spd(m.mass_matrix)
     np.testing.assert_array_equal(m.stiffness, m.stiffness.T)
     assert _min_eig_scaled(m.stiffness) > -1e-12

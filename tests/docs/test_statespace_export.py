@@ -14,6 +14,7 @@ from microbeam.errors import ConfigError, ParameterError
 from microbeam.export import model_mat_contents, signal_unit, statespace, write_model_mat
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 
 
 @pytest.mark.parametrize("n_modes", [1, 3])
@@ -77,7 +78,7 @@ def test_signal_units():
 
 @pytest.mark.parametrize("n_modes", [1, 2])
 def test_mat_round_trip(tmp_path, n_modes):
-    model = HubBeamModel.from_device(n_modes=n_modes)
+    model = HubBeamModel.from_device(spec=ModelSpec(n_modes))
     written = write_model_mat(tmp_path / "m.mat", model)
     s = loadmat(tmp_path / "m.mat", simplify_cells=True)
     for key in ("M", "K", "Q", "C3", "tip"):
@@ -85,7 +86,7 @@ def test_mat_round_trip(tmp_path, n_modes):
     np.testing.assert_array_equal(np.atleast_2d(s["M"]), model.mass_matrix)
     np.testing.assert_array_equal(np.reshape(s["Q"], model.quartic.shape), model.quartic)
     plant = statespace(Plant.from_model(model))
-    design = HubBeamModel.from_device(n_modes=1)
+    design = HubBeamModel.from_device(spec=ModelSpec(1))
     loop = linearize(Plant.from_model(model), design_controlled_lagrangian(design, DEFAULT_GAINS))
     cl = statespace(loop)
     for name, sys in (("plant", plant), ("closed_loop", cl)):
@@ -113,7 +114,7 @@ def test_model_command_writes_mat(run, tmp_path, cli_error):
     assert code == 0, err
     json.loads(out)  # --json output is unchanged by --mat
     s = loadmat(tmp_path / "cli.mat", simplify_cells=True)
-    np.testing.assert_array_equal(s["M"], HubBeamModel.from_device(n_modes=2).mass_matrix)
+    np.testing.assert_array_equal(s["M"], HubBeamModel.from_device(spec=ModelSpec(2)).mass_matrix)
     cli_error(["model", "--mat", str(tmp_path / "x.txt")], 2, ".mat")
     (tmp_path / "file").write_text("")
     cli_error(["model", "--mat", str(tmp_path / "file" / "x.mat")], 2, "x.mat")

@@ -9,6 +9,7 @@ import pytest
 
 from microbeam.errors import ParameterError
 from microbeam.implement import DEFAULT_NOISE, Implementation, NoiseSpec, digital_loop, simulate_hybrid
+from microbeam.model.spec import ModelSpec
 from microbeam.simulate import initial_state, simulate
 
 
@@ -120,7 +121,7 @@ def test_hybrid_refuses_a_configuration_dependent_mass(ctrl):
     from microbeam.implement.hybrid import hybrid_setup
     from microbeam.model.plant import Plant
 
-    plant = Plant.from_device(n_modes=1, kinetics="full", nonlinearity="inextensible")
+    plant = Plant.from_device(spec=ModelSpec(1, kinetics="full", nonlinearity="inextensible"))
     with pytest.raises(ParameterError, match=r"hybrid simulation integrates the constant mass matrix.*"
                                              "kinetics 'paper'"):
         hybrid_setup(plant, ctrl, Implementation(rate_hz=2e6))

@@ -16,6 +16,7 @@ from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian, desig
 from microbeam.errors import ParameterError
 from microbeam.integrate.options import DEFAULT_METHOD
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.scaling import Scales
 from microbeam.simulate import METHODS, dataset, initial_state, simulate
 
@@ -60,7 +61,7 @@ def test_compiled_engine_matches_scipy_dop853_on_nonlinear_loop(plant, scales, c
 
 
 def test_multi_mode_plant_engines_agree(ctrl):
-    plant = Plant.from_device(n_modes=3).perturbed("length", -0.05)
+    plant = Plant.from_device(spec=ModelSpec(3)).perturbed("length", -0.05)
     x0 = initial_state(plant, q_f=2e-7)
     kw = {"rtol": 1e-11, "atol": 1e-13, "n_save": 51}
     a = simulate(plant, ctrl, x0, 2e-4, **kw)
@@ -222,7 +223,7 @@ def test_perturbed_plant_recorded_in_attrs(model, plant, ctrl):
 @pytest.mark.parametrize("kind", ["pd", "lqr"])
 def test_baseline_controllers_simulate(kind, model):
     ctrl = design_pd(model) if kind == "pd" else design_lqr(model)
-    plant = Plant.from_device(n_modes=2)
+    plant = Plant.from_device(spec=ModelSpec(2))
     ds = simulate(plant, ctrl, initial_state(plant, q_f=1e-8), 1e-3, n_save=501)
     assert ds.attrs["status"] == "success"
     assert ds.attrs["controller"] == kind
@@ -316,7 +317,7 @@ def test_unknown_method_lists_valid_ones(plant, ctrl):
 
 
 def test_initial_state(model):
-    plant = Plant.from_device(n_modes=3)
+    plant = Plant.from_device(spec=ModelSpec(3))
     x0 = initial_state(plant, q_f=2e-7, q_theta=0.1)
     np.testing.assert_array_equal(x0, [2e-7, 0, 0, 0.1, 0, 0, 0, 0])
     np.testing.assert_array_equal(initial_state(model), [1e-7, 0, 0, 0])

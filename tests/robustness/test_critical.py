@@ -12,6 +12,7 @@ from microbeam.control import DEFAULT_GAINS, Gains, design_controlled_lagrangian
 from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import PARAMETER_NAMES, TABLE1
+from microbeam.model.spec import ModelSpec
 from microbeam.robustness import (
     critical_perturbations,
     max_real_part,
@@ -117,7 +118,7 @@ def test_every_physical_parameter(model, ctrl, name):
 def test_length_scale_needs_a_nonzero_nominal(model, ctrl):
     with pytest.raises(ParameterError, match=r"'length_scale' is 0 on the nominal device.*nonzero nominal"):
         critical_perturbations(model, ctrl, "length_scale")
-    m = HubBeamModel.from_device(TABLE1.replace(length_scale=1e-6), 1, "couple-stress")
+    m = HubBeamModel.from_device(TABLE1.replace(length_scale=1e-6), ModelSpec(1, "couple-stress"))
     c = design_controlled_lagrangian(m, DEFAULT_GAINS)
     r = critical_perturbations(m, c, "length_scale", n_grid=41)
     assert r.nominal_stable and r.lower is None
@@ -292,7 +293,7 @@ def test_nonlinear_response_decays_inside_and_grows_outside(model, ctrl, res):
 
 
 def test_length_scale_of_a_theory_that_ignores_it_is_refused():
-    model = HubBeamModel.from_device(TABLE1.replace(l0=1e-6), theory="paper")
+    model = HubBeamModel.from_device(TABLE1.replace(l0=1e-6), ModelSpec(theory="paper"))
     ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS)
     with pytest.raises(ParameterError, match=r"'l0' does not enter the 'paper' theory"):
         critical_perturbations(model, ctrl, "l0")

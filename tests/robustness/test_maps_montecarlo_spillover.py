@@ -14,6 +14,7 @@ from microbeam.errors import ParameterError
 from microbeam.figures import plot_robustness, plot_stability_map
 from microbeam.model.params import PARAMETER_NAMES
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.robustness import (
     Normal,
     TruncatedNormal,
@@ -196,7 +197,7 @@ def test_interval_coverage_is_95_percent(p, n):
 def test_plant_with_changes_equals_chained_perturbed(model):
     changes = {"length": -0.05, "density": 0.03, "hub_inertia": 0.2}
     p = Plant.from_model(model, 2).with_changes(changes)
-    chain = Plant.from_device(model.device, 2)
+    chain = Plant.from_device(model.device, ModelSpec(2))
     for name, d in changes.items():
         chain = chain.perturbed(name, d)
     assert p.device == chain.device and p.perturbation == chain.perturbation
@@ -309,7 +310,7 @@ def test_spillover_one_to_eight_modes(model, ctrl):
     for n in range(2, 9):
         assert r.case(n).lower.delta == pytest.approx(-0.07490, abs=2e-5)
         assert r.case(n).upper is None
-    ev = linearize(Plant.from_device(model.device, 5), ctrl).eigenvalues
+    ev = linearize(Plant.from_device(model.device, ModelSpec(5)), ctrl).eigenvalues
     assert r.case(5).margin_rad_s == pytest.approx(np.min(-ev.real))
     d = r.to_dict()
     assert d["cases"][0]["critical_lower"] == pytest.approx(CRIT, abs=1e-5)

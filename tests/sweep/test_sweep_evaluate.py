@@ -12,6 +12,7 @@ from microbeam.feedback import embed_coordinates
 from microbeam.integrate import Status
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.simulate import initial_state, simulate
 from microbeam.sweep import evaluate as ev
 from microbeam.sweep.spec.reader import GAIN_NAMES, spec_from_toml
@@ -33,7 +34,7 @@ design = "random"
 samples = {samples}
 seed = 7
 [plant]
-n_modes = {n_modes}
+modes = {n_modes}
 theory = "{theory}"
 [nominal]
 {nominal}
@@ -60,7 +61,7 @@ def library_sample(spec, inp: dict[str, np.ndarray], i: int):
         epsbar=inp["epsbar"][i],
         omegabar=inp["omegabar"][i],
     )
-    plant = Plant.from_device(spec.nominal, spec.n_modes, spec.theory)
+    plant = Plant.from_device(spec.nominal, ModelSpec(spec.n_modes, spec.theory))
     design_dev = spec.nominal
     for d in spec.device_dimensions:
         plant = plant.perturbed(d.parameter, float(inp[d.name][i]))
@@ -68,7 +69,7 @@ def library_sample(spec, inp: dict[str, np.ndarray], i: int):
             design_dev = design_dev.replace(
                 **{d.parameter: getattr(design_dev, d.parameter) * (1.0 + inp[d.name][i])}
             )
-    return plant, HubBeamModel.from_device(design_dev, 1, spec.theory), gains
+    return plant, HubBeamModel.from_device(design_dev, ModelSpec(1, spec.theory)), gains
 
 
 CASES = [
@@ -130,7 +131,7 @@ design = "random"
 samples = 24
 seed = 11
 [plant]
-n_modes = 2
+modes = 2
 [horizon]
 t_end = "0.3 ms"
 [solver]
@@ -303,3 +304,52 @@ length = { values = [-0.2, -0.1, 0.0, 0.1] }
     np.testing.assert_array_equal(out["diverged"], [True, False, False, False])
     assert out["status"][0] == 1 and out["t_final"][0] < out["t_end"][0]
     assert out["energy_ratio"][1] > 1 > out["energy_ratio"][2]
+
+
+def test_sweep_on_the_full_kinetics_plant_equals_the_single_run_path() -> None:
+    """``[plant] kinetics = "full"`` sweeps the plant of :class:`ModelSpec` (issue 19, item 1): each
+    sample equals :func:`simulate` on ``Plant.from_device(nominal, ModelSpec(2, kinetics="full", ...))``
+    and differs from the paper's kinetics (the hub swings through 0.5 rad, so the centrifugal and
+    foreshortening terms matter)."""
+    text = """
+[sweep]
+design = "random"
+samples = 3
+seed = 5
+[plant]
+modes = 2
+kinetics = "full"
+nonlinearity = "inextensible"
+[nominal]
+hub_radius = "20 um"
+[horizon]
+t_end = "0.2 ms"
+[gains]
+omegabar = { min = 0.1, max = 0.4 }
+[initial]
+q_f0 = { min = "0.5e-7 m", max = "2e-7 m" }
+q_theta0 = 0.5
+"""
+    spec = spec_from_toml(text)
+    assert spec.plant_spec == ModelSpec(2, kinetics="full", nonlinearity="inextensible")
+    assert spec.to_dict()["plant"] == {"n_modes": 2, "theory": "paper", "kinetics": "full",
+                                       "nonlinearity": "inextensible"}
+    out, inp = ev.evaluate_chunk(spec, 0).outputs, spec.inputs()
+    paper_text = text.replace('kinetics = "full"\nnonlinearity = "inextensible"\n', "")
+    paper = ev.evaluate_chunk(spec_from_toml(paper_text), 0).outputs
+    assert np.all(out["status"] == Status.SUCCESS) and np.all(paper["status"] == Status.SUCCESS)
+    plant = Plant.from_device(spec.nominal, ModelSpec(2, kinetics="full", nonlinearity="inextensible"))
+    design = HubBeamModel.from_device(spec.nominal, ModelSpec(1))
+    for i in range(3):
+        gains = Gains(abar=(inp["abar1"][i], inp["abar2"][i], inp["abar3"][i]), epsbar=inp["epsbar"][i],
+                      omegabar=inp["omegabar"][i])
+        ctrl = design_controlled_lagrangian(design, gains)
+        x0 = initial_state(plant, q_f=inp["q_f0"][i], q_theta=inp["q_theta0"][i])
+        ds = simulate(plant, ctrl, x0, spec.t_end, method=spec.method, rtol=spec.rtol, atol=spec.atol,
+                      n_save=2)
+        x = np.concatenate([ds.q_f.values, ds.q_theta.values[:, None], ds.qdot_f.values,
+                            ds.qdot_theta.values[:, None]], axis=1)
+        scale = np.abs(x).max(axis=0)
+        np.testing.assert_allclose(out["x_final"][i] / scale, x[-1] / scale, atol=1e-8)
+        assert out["n_accepted"][i] == ds.attrs["n_accepted"]
+        assert np.max(np.abs(paper["x_final"][i] - x[-1]) / scale) > 1e-3

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -24,7 +25,7 @@ design = "grid"
 chunk_size = 7
 
 [plant]
-n_modes = 2
+modes = 2
 theory = "classical"
 
 [horizon]
@@ -181,7 +182,8 @@ ERRORS = [
     ("[sweep]\nchunk_size = 0\n" + H, ["sweep.chunk_size = 0", "outside [1,"]),
     ("[sweep]\nchunk_size = 2.5\n" + H, ["sweep.chunk_size = 2.5", "must be an integer"]),
     ("[sweep]\nchunk_size = true\n" + H, ["sweep.chunk_size = True", "must be an integer"]),
-    ("[plant]\nn_modes = 0\n" + H, ["plant.n_modes = 0"]),
+    ("[plant]\nmodes = 0\n" + H, ["plant.modes = 0"]),
+    ("[plant]\nkinetics = 'exact'\n" + H, ["plant.kinetics = 'exact' is unknown", "valid kinetics are"]),
     ("[plant]\ntheory = 'magic'\n" + H, ["plant.theory = 'magic' is unknown", "valid theories"]),
     ("", ["[horizon] must give exactly one of t_end", "found none"]),
     ("[horizon]\nperiods = 1\nt_end = 1e-3\n", ["exactly one of", "['t_end', 'periods']"]),
@@ -266,3 +268,19 @@ def test_huge_grid_is_refused() -> None:
         f"{g} = {{min = 1, max = 2, num = 1000}}\n" for g in ("abar1", "abar2", "abar3", "epsbar")
     )
     assert "more than" in _err(big + H)
+
+
+def test_plant_table_is_the_model_spec_and_keeps_old_hashes() -> None:
+    """``[plant]`` names the scenario's keys (``modes``, ``theory``, ``kinetics``, ...); the old
+    ``n_modes`` is read with a DeprecationWarning, and a spec without the new keys hashes as before."""
+    s = spec_from_toml(GRID)
+    with pytest.warns(DeprecationWarning, match=r"plant\.n_modes is the old name of plant\.modes"):
+        old = spec_from_toml(GRID.replace("modes = 2", "n_modes = 2"))
+    assert old.hash == s.hash and old.plant_spec == s.plant_spec
+    assert "kinetics" not in s.to_dict()["plant"]
+    full = spec_from_toml(GRID.replace("modes = 2", 'modes = 2\nkinetics = "full"'))
+    assert full.hash != s.hash and full.plant_spec.kinetics == "full" and full.design_spec.kinetics == "paper"
+    again = spec_from_canonical(json.loads(full.canonical_json()))
+    assert again.hash == full.hash and again.plant_spec == full.plant_spec
+    with pytest.raises(ConfigError, match=r"plant\.modes and plant\.n_modes both give"):
+        spec_from_toml(GRID.replace("modes = 2", "modes = 2\nn_modes = 2"))

@@ -27,7 +27,7 @@ seed = 5
 chunk_size = 12
 
 [plant]
-n_modes = 2
+modes = 2
 
 [horizon]
 periods = 2

@@ -25,6 +25,7 @@ from microbeam.errors import GainConditionError, ParameterError
 from microbeam.feedback import FeedbackLaw
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.scaling import Scales
 from microbeam.simulate import initial_state, simulate
 
@@ -36,12 +37,12 @@ G100 = NModeGains(1.0, 2.106, 7.593, 2.04689, 275.193)
 
 @pytest.fixture(scope="module")
 def model3() -> HubBeamModel:
-    return HubBeamModel.from_device(n_modes=3)
+    return HubBeamModel.from_device(spec=ModelSpec(3))
 
 
 @pytest.fixture(scope="module")
 def model8() -> HubBeamModel:
-    return HubBeamModel.from_device(n_modes=8)
+    return HubBeamModel.from_device(spec=ModelSpec(8))
 
 
 def random_states(model: HubBeamModel, rng: np.random.Generator, k: int, amplitude: float = 1.0):
@@ -67,7 +68,7 @@ def test_one_mode_nmode_law_is_the_papers_law(model):
             np.abs(paper.energy(q, v))
         )
         law_p, law_n = paper.feedback_law(3), nm.feedback_law(3)  # on a 3-mode plant (modal filter)
-        qp, vp = random_states(HubBeamModel.from_device(n_modes=3), rng, 20)
+        qp, vp = random_states(HubBeamModel.from_device(spec=ModelSpec(3)), rng, 20)
         assert np.max(np.abs(law_n.torque(qp, vp) - law_p.torque(qp, vp))) < 1e-12 * np.max(
             np.abs(law_p.torque(qp, vp))
         )
@@ -104,7 +105,7 @@ def test_one_mode_certificate_agrees_with_eq26(a1, a2, a3, eps):
 @given(st.integers(0, 2**31), st.floats(-3.0, 8.0), st.floats(0.05, 20.0))
 @HYP
 def test_matching_residual_vanishes_at_random_states(seed, sigmabar, betabar):
-    model = HubBeamModel.from_device(n_modes=3)
+    model = HubBeamModel.from_device(spec=ModelSpec(3))
     ctrl = design_nmode_controlled_lagrangian(
         model, NModeGains(1.3, sigmabar, betabar, 2.0, 5.0), check=False
     )
@@ -130,7 +131,7 @@ def test_matching_residual_and_closed_form_on_eight_modes(model8):
 def test_the_law_measures_only_its_modes_on_a_larger_plant(model3):
     ctrl = design_nmode_controlled_lagrangian(model3, NModeGains(1.0, 2.0, 6.0, 2.0, 50.0))
     law = ctrl.feedback_law(6)
-    q6, v6 = random_states(HubBeamModel.from_device(n_modes=6), np.random.default_rng(1), 10)
+    q6, v6 = random_states(HubBeamModel.from_device(spec=ModelSpec(6)), np.random.default_rng(1), 10)
     sel = [0, 1, 2, 6]
     np.testing.assert_allclose(law.torque(q6, v6), ctrl.tau(q6[:, sel], v6[:, sel]), rtol=1e-12)
 
@@ -161,7 +162,7 @@ _GAIN = st.floats(-8.0, 8.0).filter(lambda x: x == 0.0 or abs(x) > 1e-6)
 )
 @HYP
 def test_conditions_are_positive_definiteness_of_the_hessian(kappabar, sigmabar, betabar, epsbar):
-    model = HubBeamModel.from_device(n_modes=3)
+    model = HubBeamModel.from_device(spec=ModelSpec(3))
     g = NModeGains(kappabar, sigmabar, betabar, epsbar, 1.0)
     if abs(kappabar) < 1e-3:
         return
@@ -188,7 +189,7 @@ def test_the_shaped_potential_is_convex_everywhere_for_the_hardening_beam(model8
 # the nonlinear flow: dE-hat/dt = -(omega / gamma^2) s'^2, and a general cubic feedback in the engines
 # ------------------------------------------------------------------------------------------------
 def test_energy_rate_along_the_nonlinear_flow():
-    model = HubBeamModel.from_device(n_modes=2)
+    model = HubBeamModel.from_device(spec=ModelSpec(2))
     plant = Plant.from_model(model)
     ctrl = design_nmode_controlled_lagrangian(model, NModeGains(1.0, 2.1, 7.6, 2.0, 20.0))
     x0 = initial_state(plant, q_f=3e-6)  # q_1(0) = h: the quartic coupling matters
@@ -213,7 +214,7 @@ def test_energy_rate_along_the_nonlinear_flow():
 
 
 def test_shaped_energy_is_conserved_without_damping_and_the_cubic_feedback_matters():
-    model = HubBeamModel.from_device(n_modes=2)
+    model = HubBeamModel.from_device(spec=ModelSpec(2))
     plant = Plant.from_model(model)
     ctrl = design_nmode_controlled_lagrangian(model, NModeGains(1.0, 2.1, 7.6, 2.0, 0.0))
     x0 = initial_state(plant, q_f=3e-6)

@@ -19,6 +19,7 @@ from microbeam.control.tune import tune
 from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 
 #: The tuned N-mode design of docs/nmode.md (plant form etabar 5.487, k_g -1.106, ksbar 23.49, dsbar 23.98).
 G100 = NModeGains(1.0, 2.106, 7.593, 2.04689, 275.193)
@@ -27,7 +28,7 @@ G100 = NModeGains(1.0, 2.106, 7.593, 2.04689, 275.193)
 @pytest.fixture(scope="module")
 def comparison():
     model1 = HubBeamModel.from_device()
-    model8 = HubBeamModel.from_device(n_modes=8)
+    model8 = HubBeamModel.from_device(spec=ModelSpec(8))
     designs = {
         "one-mode": design_controlled_lagrangian(model1, DEFAULT_GAINS),
         "nmode": design_nmode_controlled_lagrangian(model8, G100),

@@ -24,6 +24,7 @@ from microbeam.control.tune.set_certificate import set_decay
 from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 
 QUICK = {"maxiter": 25, "restarts": 1}
 
@@ -269,7 +270,7 @@ def test_tune_on_a_device_where_the_default_gains_are_invalid():
 
     link = dataclasses.replace(TABLE1, length=1.0, width=0.02, thickness=0.003, youngs_modulus=70e9,
                                density=2700.0, hub_inertia=0.01, hub_radius=0.05, tip_mass=0.05)
-    assert default_design(HubBeamModel.from_device(link, 1)) is None
+    assert default_design(HubBeamModel.from_device(link, ModelSpec(1))) is None
     res = tune("length=-0.05:0.05", device=link, maxiter=5, restarts=1, polish=False, confirm=False)
     assert res.defaults["valid"] is False
     assert "(26) a1 a3 - a2^2 > 0" in res.defaults["violated"]

@@ -349,6 +349,13 @@ def check_batch_memory(n_modes: int, batch: int, what: str, fix: str) -> None:
 # --------------------------------------------------------------------------------------------------
 # Inputs: scenario and gains
 # --------------------------------------------------------------------------------------------------
+def plant_modes(config: Path | None, modes: int | None) -> int:
+    """Modes N of the plant: ``--modes``, else the scenario's ``[model] modes``, else 1 (checked)."""
+    from microbeam.model.scenario import load_config
+
+    return load_config(config).model_spec(n_modes=modes).n_modes
+
+
 def scenario_model(config: Path | None, modes: int | None, theory: str | None, length_scale: float | None,
                    *, kinetics: str | None = None, nonlinearity: str | None = None, design: bool = False):
     """Load the scenario and build the model the flags describe.
@@ -360,19 +367,17 @@ def scenario_model(config: Path | None, modes: int | None, theory: str | None, l
     design model's cubic (``--design-nonlinearity``).
     """
     from microbeam.model.assembly import HubBeamModel
-    from microbeam.model.kinetics import check_kinetics
     from microbeam.model.scenario import load_config
-    from microbeam.model.theories import check_nonlinearity, with_length_scale
+    from microbeam.model.theories import with_length_scale
 
     sc = load_config(config)
-    n = modes if modes is not None else (sc.modes or 1)
-    th = theory if theory is not None else (sc.theory or "paper")
+    spec = sc.model_spec(n_modes=modes, theory=theory, kinetics=kinetics, nonlinearity=nonlinearity)
+    if design:
+        spec = spec.replace(kinetics="paper")
     device = sc.device
     if length_scale is not None:
-        device = with_length_scale(device, th, length_scale)
-    kin = "paper" if design else check_kinetics(kinetics or sc.kinetics or "paper")
-    nl = check_nonlinearity(nonlinearity or sc.nonlinearity or "stretching")
-    return HubBeamModel.from_device(device, n, th, kinetics=kin, nonlinearity=nl, clamp=sc.clamp or "natural")
+        device = with_length_scale(device, spec.theory, length_scale)
+    return HubBeamModel.from_device(device, spec)
 
 
 KineticsOpt = Annotated[str | None, typer.Option(

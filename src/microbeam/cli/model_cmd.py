@@ -28,6 +28,7 @@ from microbeam.cli.common import (
     gains_from_cli,
     matrix_table,
     output_file,
+    plant_modes,
     print_json,
     say,
     scenario_model,
@@ -59,14 +60,11 @@ def model_cmd(
                                              "MATLAB .mat file.")] = None,
 ) -> None:
     """Print the Rayleigh-Ritz model (eqs. 1-4): M, K, cubic coefficients, natural frequencies."""
-    from microbeam.model.modes import check_n_modes
-    from microbeam.model.scenario import load_config
-
     output_file(mat, "--mat", (".mat",))
     if hub_rate is not None and not math.isfinite(hub_rate):
         raise CliExitError(2, f"error: --hub-rate {hub_rate!r} must be a finite hub rate [rad/s], e.g. "
                               f"--hub-rate 3e4.")
-    n = check_n_modes(modes if modes is not None else (load_config(config).modes or 1))
+    n = plant_modes(config, modes)
     with working(not as_json and n >= _SLOW_MODES, f"assembling the {n}-mode model"):
         model = scenario_model(config, n, theory, length_scale, kinetics=kinetics, nonlinearity=nonlinearity)
     summary = model.summary(hub_rate)

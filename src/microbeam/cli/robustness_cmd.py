@@ -28,6 +28,7 @@ from microbeam.cli.common import (
     gains_from_cli,
     output_figure,
     output_file,
+    plant_modes,
     plants_per_batch,
     print_json,
     say,
@@ -55,16 +56,6 @@ def _design(config: Path | None, a, eps, omega, si: bool, gains_file: Path | Non
     model = scenario_model(config, 1, None, None, nonlinearity=nonlinearity, design=True)
     gains = gains_from_cli(model, a, eps, omega, si, gains_file)
     return model, gains, design_controlled_lagrangian(model, gains)
-
-
-def _plant_modes(config: Path | None, modes: int | None) -> int:
-    from microbeam.model.modes import check_n_modes
-    from microbeam.model.scenario import load_config
-
-    n = modes if modes is not None else (load_config(config).modes or 1)
-    if n < 1:
-        raise ParameterError(f"--modes {n} must be >= 1 (number of plant modes N).")
-    return check_n_modes(n)
 
 
 def _range(delta_range: tuple[float, float] | None) -> tuple[float, float]:
@@ -125,7 +116,7 @@ def robustness_cmd(
 
     output_figure(plot)
     lo, hi = _range(delta_range)
-    n_plant = _plant_modes(config, modes)
+    n_plant = plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
     model, gains, ctrl = _design(config, a, eps, omega, si, gains_file, design_nonlinearity)
     from microbeam.model.plant import Plant
@@ -230,7 +221,7 @@ def montecarlo_cmd(
 
     spec = parse_param_spec(param)
     n_confirm = _confirm_count(confirm)
-    n_plant = _plant_modes(config, modes)
+    n_plant = plant_modes(config, modes)
     model, gains, ctrl = _design(config, a, eps, omega, si, gains_file)
     res = monte_carlo(model, ctrl, spec, samples, seed, n_modes=n_plant, interval=interval,
                       progress=not as_json, confirm=n_confirm, confirm_periods=confirm_periods,
@@ -370,7 +361,7 @@ def map_cmd(
         if n < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
             raise ParameterError(f"{flag} {lo:g} {hi:g} {n} needs finite LO, HI and N >= 1 values.")
     lo, hi = _range(delta_range)
-    n_plant = _plant_modes(config, modes)
+    n_plant = plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
     model, gains, _ = _design(config, a, eps, omega, si, gains_file)
     ds = robustness.stability_map(model, gains, param, tuple(axes),

@@ -40,6 +40,7 @@ from microbeam.cli.common import (
     output_dir,
     output_figure,
     output_file,
+    plant_modes,
     print_json,
     print_summary,
     say,
@@ -196,9 +197,7 @@ def simulate_cmd(
     """
     from microbeam.control import design_controlled_lagrangian, design_lqr, design_pd
     from microbeam.integrate import SolverOptions
-    from microbeam.model.modes import check_n_modes
     from microbeam.model.plant import Plant
-    from microbeam.model.scenario import load_config
     from microbeam.simulate import initial_state
 
     output_file(out, "--out", NETCDF_SUFFIXES)
@@ -207,7 +206,7 @@ def simulate_cmd(
     if not (math.isfinite(t_end) and t_end > 0):
         raise CliExitError(2, f"error: --t-end {t_end!r} must be a finite horizon > 0 [s], e.g. "
                               f"--t-end 3e-3.")
-    n_plant = check_n_modes(modes if modes is not None else (load_config(config).modes or 1))
+    n_plant = plant_modes(config, modes)
     design = scenario_model(config, 1, theory, length_scale, nonlinearity=design_nonlinearity, design=True)
     _check_initial_state(q_f0, design.device.thickness, opts.bound)
     _check_budget(opts, n_plant, t_end, 1.0 / design.omega1)
@@ -279,13 +278,11 @@ def reproduce_cmd(
     The controller is designed on the paper's model; --kinetics/--nonlinearity judge the same
     claims on another plant (docs/high_fidelity.md).
     """
-    from microbeam.model.kinetics import check_kinetics
-    from microbeam.model.theories import check_nonlinearity
+    from microbeam.model.spec import ModelSpec
     from microbeam.paper import reproduce as rp  # looked up at call time (tests replace its functions)
 
     output_dir(out, "--out", "a directory of figures and datasets")
-    check_kinetics(kinetics)
-    check_nonlinearity(nonlinearity)
+    ModelSpec(kinetics=kinetics, nonlinearity=nonlinearity)  # refuses a bad name before any work
     summary = rp.reproduce(out, progress=not as_json, on_write=wrote, kinetics=kinetics,
                            nonlinearity=nonlinearity)
     if as_json:

@@ -3,7 +3,8 @@
 The hub is driven, not controlled: a smooth spin-up to ``--omega-s`` over ``--t-ramp`` (the
 benchmark of Kane, Ryan & Banerjee 1987), a rest-to-rest ``--motion slew`` by ``--angle``, or
 a ``--motion constant-rate``. The plant's kinetics default to ``full`` and its nonlinearity to
-``inextensible`` unless the scenario or the flags say otherwise: the spin-up is the test of the
+``inextensible`` unless the scenario or the flags say otherwise
+(:data:`microbeam.prescribed.PRESCRIBED_DEFAULTS`): the spin-up is the test of the
 rotating-frame kinetics (docs/theory/kinematics.md). A run whose tip deflection exceeds the beam
 length is ``diverged`` (exit status 4); its finite samples are still written.
 """
@@ -81,12 +82,9 @@ def spinup_cmd(
     --omega-s 10 --t-ramp 15 --t-end 20 --modes 5.
     """
     from microbeam.integrate import SolverOptions
-    from microbeam.model.kinetics import check_kinetics
-    from microbeam.model.modes import check_n_modes
     from microbeam.model.plant import Plant
     from microbeam.model.scenario import load_config
-    from microbeam.model.theories import check_nonlinearity
-    from microbeam.prescribed import HubMotion, simulate_prescribed
+    from microbeam.prescribed import PRESCRIBED_DEFAULTS, HubMotion, simulate_prescribed
 
     output_file(out, "--out", NETCDF_SUFFIXES)
     output_figure(plot)
@@ -115,11 +113,9 @@ def spinup_cmd(
     t_end = 4.0 / 3.0 * t_ramp if t_end is None else t_end
     _positive(t_end, "--t-end", "20")
     scenario = load_config(config)
-    n = check_n_modes(modes if modes is not None else (scenario.modes or 1))
-    kin = check_kinetics(kinetics or scenario.kinetics or "full")
-    nl = check_nonlinearity(nonlinearity or scenario.nonlinearity or "inextensible")
-    plant = Plant.from_device(scenario.device, n_modes=n, theory=scenario.theory or "paper", kinetics=kin,
-                              nonlinearity=nl, clamp=scenario.clamp or "natural")
+    spec = scenario.model_spec(PRESCRIBED_DEFAULTS, n_modes=modes, kinetics=kinetics,
+                               nonlinearity=nonlinearity)
+    plant = Plant.from_device(scenario.device, spec)
     ds = simulate_prescribed(plant, HubMotion(motion.value, value, t_ramp), t_end, options=opts)
     fig = None
     if plot is not None:
@@ -132,9 +128,9 @@ def spinup_cmd(
         "status": a["status"],
         "message": a["message"],
         "motion": HubMotion(motion.value, value, t_ramp).to_dict(),
-        "n_modes": n,
-        "kinetics": kin,
-        "nonlinearity": nl,
+        "n_modes": spec.n_modes,
+        "kinetics": str(spec.kinetics),
+        "nonlinearity": str(spec.nonlinearity),
         "t_final_s": a["t_final_s"],
         "tip_deflection_min_m": a["tip_deflection_min_m"],
         "tip_deflection_max_m": a["tip_deflection_max_m"],

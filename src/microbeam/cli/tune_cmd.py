@@ -47,7 +47,8 @@ def _comparison(res):
     from microbeam.model.assembly import HubBeamModel
 
     plant = res.plant
-    default = default_design(HubBeamModel.from_device(plant.model.device, 1, plant.model.theory))
+    one_mode = plant.model.spec.replace(n_modes=1, kinetics="paper")
+    default = default_design(HubBeamModel.from_device(plant.model.device, one_mode))
     designs = {} if default is None else {"one-mode CL (default gains)": default}
     designs[f"tuned {res.space.family} CL"] = res.controller
     designs["LQR (Q = I, R = 1)"] = design_lqr(plant.model)

@@ -43,6 +43,7 @@ from microbeam.io import atomic_path, to_jsonable
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import Device
 from microbeam.model.plant import Plant, as_plant
+from microbeam.model.spec import ModelSpec
 from microbeam.sweep.outputs import state_labels
 
 __all__ = ["SIGNAL_UNITS", "closed_loop_statespace", "model_mat_contents", "plant_input_matrix",
@@ -224,7 +225,8 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
     if not isinstance(model, HubBeamModel):
         raise ParameterError(f"model must be a HubBeamModel, got {type(model).__name__}.")
     if controller is None:
-        design = model if model.n_modes == 1 else HubBeamModel.from_device(model.device, 1, model.theory)
+        design = (model if model.n_modes == 1 else
+                  HubBeamModel.from_device(model.device, ModelSpec(1, model.theory)))
         controller = design_controlled_lagrangian(design, gains)
     summary = model.summary()
     plant = Plant.from_model(model)

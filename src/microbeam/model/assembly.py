@@ -31,11 +31,14 @@ from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.model.integrals import frozen
 from microbeam.model.kinetics import InertiaTerms, inertia_terms, mass_matrix_at, stiffness_at_rate
-from microbeam.model.modes import check_n_modes
 from microbeam.model.params import TABLE1, Device
-from microbeam.model.theories import basis_integrals, check_nonlinearity, check_theory, elastic_tensors
+from microbeam.model.spec import Clamp, Kinetics, ModelSpec, Nonlinearity, Theory, as_model_spec
+from microbeam.model.theories import basis_integrals, elastic_tensors
 
-__all__ = ["HubBeamModel", "generalized_eigvalsh"]
+__all__ = ["DEFAULT_SPEC", "HubBeamModel", "generalized_eigvalsh"]
+
+#: The paper's model: one mode, eq. (1) as written, eq. (2), the stretching cubic, clamped-free modes.
+DEFAULT_SPEC = ModelSpec()
 
 
 def generalized_eigvalsh(k: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -73,10 +76,9 @@ class HubBeamModel(Batched):
     ----------
     device : Device
         The device the model was derived from.
-    n_modes : int
-        Number of flexible modes N.
-    theory : str
-        Potential-energy formulation (:data:`microbeam.model.theories.THEORIES`).
+    spec : ModelSpec
+        Which model it is: modes N, theory, kinetics, nonlinearity and clamp
+        (:class:`~microbeam.model.spec.ModelSpec`; also read as :attr:`n_modes`, :attr:`theory`, ...).
     mass_matrix : numpy.ndarray
         ``(..., N+1, N+1)`` mass matrix M of eq. (4) [kg, kg m, kg m^2]: constant for the
         ``paper`` kinetics, the value at zero deflection ``M(0)`` otherwise
@@ -87,56 +89,39 @@ class HubBeamModel(Batched):
         ``(..., N, N, N, N)`` symmetric tensor Q [N/m^3] with ``U4 = Q q q q q``.
     tip : numpy.ndarray
         ``(N,)`` mode tip values phi_r(1): tip deflection ``w(L) = tip @ q_f`` [m].
-    kinetics : str
-        Kinetic energy (:data:`microbeam.model.kinetics.KINETICS`): ``paper`` (eq. 2), ``conventional``
-        or ``full``.
-    nonlinearity : str
-        Geometric nonlinearity (:data:`microbeam.model.theories.NONLINEARITIES`).
     inertia : InertiaTerms
         The kinetic tensors of :mod:`microbeam.model.kinetics` (M(q), centrifugal and Coriolis terms).
-    clamp : str
-        Clamp condition of the basis (:mod:`microbeam.model.basis`): ``natural`` (clamped-free modes) or
-        ``kong`` (w''(0) = 0, strain-gradient theory).
     """
 
     device: Device
-    n_modes: int
-    theory: str
+    spec: ModelSpec
     mass_matrix: np.ndarray = field(repr=False)
     stiffness: np.ndarray = field(repr=False)
     quartic: np.ndarray = field(repr=False)
     tip: np.ndarray = field(repr=False)
-    kinetics: str = "paper"
-    nonlinearity: str = "stretching"
-    inertia: InertiaTerms | None = field(default=None, repr=False)
-    clamp: str = "natural"
+    inertia: InertiaTerms = field(repr=False)
 
     _shared_fields = ("tip",)
 
     @classmethod
-    def from_device(
-        cls, device: Device = TABLE1, n_modes: int = 1, theory: str = "paper", *,
-        kinetics: str = "paper", nonlinearity: str = "stretching", clamp: str = "natural",
-    ) -> HubBeamModel:
+    def from_device(cls, device: Device = TABLE1, spec: ModelSpec | int = DEFAULT_SPEC,
+                    theory: Theory | str | None = None, *, n_modes: int | None = None,
+                    kinetics: Kinetics | str | None = None, nonlinearity: Nonlinearity | str | None = None,
+                    clamp: Clamp | str | None = None) -> HubBeamModel:
         """Assemble the model of eqs. (1)–(4) for a device.
 
         Parameters
         ----------
         device : Device, optional
-            Device parameters (SI); default :data:`microbeam.model.params.TABLE1`.
-        n_modes : int, optional
-            Number of clamped-free assumed modes N (eq. 3); default 1 (the paper).
-        theory : str, optional
-            Potential-energy formulation; default ``"paper"`` (eq. 1 as written).
-        kinetics : str, optional
-            Kinetic energy: ``"paper"`` (eq. 2, default), ``"conventional"`` or ``"full"``
-            (:mod:`microbeam.model.kinetics`).
-        nonlinearity : str, optional
-            ``"stretching"`` (eq. 1, default), ``"inextensible"`` or ``"linear"``
-            (:func:`microbeam.model.theories.energy_coefficients`).
-        clamp : str, optional
-            ``"natural"`` (default) or ``"kong"`` (:mod:`microbeam.model.basis`; strain-gradient only, one
-            device at a time: the basis depends on the device's length scales).
+            Device parameters (SI), possibly a batch; default :data:`microbeam.model.params.TABLE1`.
+        spec : ModelSpec, optional
+            Modes N (eq. 3), theory, kinetics, nonlinearity and clamp; default ``ModelSpec()``, the
+            paper's model (one mode, eqs. 1-2). The ``kong`` clamp takes one device at a time (its
+            basis depends on the device's length scales).
+        theory, n_modes, kinetics, nonlinearity, clamp : optional
+            The loose form of the signature before :class:`ModelSpec` (``from_device(device, 3,
+            "classical", kinetics="full")``; an integer ``spec`` is N): each replaces the spec's field
+            (:func:`~microbeam.model.spec.as_model_spec`).
 
         Returns
         -------
@@ -148,45 +133,68 @@ class HubBeamModel(Batched):
                 f"device must be a microbeam.Device, got {type(device).__name__}; "
                 f"build one with Device(length=..., ...) or load_config(...)."
             )
-        n_modes = check_n_modes(n_modes)
-        check_theory(theory)
-        check_nonlinearity(nonlinearity)
-        ints = basis_integrals(device, n_modes, theory, clamp)
-        inertia = inertia_terms(device, n_modes, kinetics, integrals=ints)
-        stiffness, quartic = elastic_tensors(device, n_modes, theory, nonlinearity, integrals=ints)
+        spec = as_model_spec(spec, theory, n_modes=n_modes, kinetics=kinetics, nonlinearity=nonlinearity,
+                             clamp=clamp)
+        n = spec.n_modes
+        ints = basis_integrals(device, n, spec.theory, spec.clamp)
+        inertia = inertia_terms(device, n, spec.kinetics, integrals=ints)
+        stiffness, quartic = elastic_tensors(device, n, spec.theory, spec.nonlinearity, integrals=ints)
         return cls(
             device=device,
-            n_modes=n_modes,
-            theory=theory,
-            mass_matrix=frozen(mass_matrix_at(inertia, np.zeros(n_modes + 1))),
+            spec=spec,
+            mass_matrix=frozen(mass_matrix_at(inertia, np.zeros(n + 1))),
             stiffness=frozen(stiffness),
             quartic=frozen(quartic),
             tip=ints.tip,
-            kinetics=kinetics,
-            nonlinearity=nonlinearity,
             inertia=inertia,
-            clamp=clamp,
         )
 
-    def rebuild(self, device: Device | None = None, n_modes: int | None = None) -> HubBeamModel:
-        """Re-derive the model with the same theory, kinetics and nonlinearity for another device or N.
+    def rebuild(self, device: Device | None = None, spec: ModelSpec | None = None, *,
+                n_modes: int | None = None) -> HubBeamModel:
+        """Re-derive the model for another device, spec or mode count (the rest unchanged).
 
         Parameters
         ----------
         device : Device, optional
             The new device (default this model's).
+        spec : ModelSpec, optional
+            The new spec (default this model's).
         n_modes : int, optional
-            The new mode count (default this model's).
+            The new mode count (default the spec's).
 
         Returns
         -------
         HubBeamModel
             The re-derived model.
         """
-        return HubBeamModel.from_device(self.device if device is None else device,
-                                        self.n_modes if n_modes is None else n_modes, self.theory,
-                                        kinetics=self.kinetics, nonlinearity=self.nonlinearity,
-                                        clamp=self.clamp)
+        spec = self.spec if spec is None else spec
+        spec = spec if n_modes is None else spec.with_modes(n_modes)
+        return HubBeamModel.from_device(self.device if device is None else device, spec)
+
+    @property
+    def n_modes(self) -> int:
+        """Number of flexible modes N (``spec.n_modes``)."""
+        return self.spec.n_modes
+
+    @property
+    def theory(self) -> Theory:
+        """Potential-energy formulation (``spec.theory``)."""
+        return self.spec.theory
+
+    @property
+    def kinetics(self) -> Kinetics:
+        """Kinetic energy (``spec.kinetics``): ``paper`` (eq. 2), ``conventional`` or ``full``."""
+        return self.spec.kinetics
+
+    @property
+    def nonlinearity(self) -> Nonlinearity:
+        """Geometric nonlinearity (``spec.nonlinearity``)."""
+        return self.spec.nonlinearity
+
+    @property
+    def clamp(self) -> Clamp:
+        """Clamp condition of the basis (``spec.clamp``): ``natural`` or ``kong``."""
+        return self.spec.clamp
 
     # ----------------------------------------------------------------------------------------
     @property
@@ -371,7 +379,7 @@ class HubBeamModel(Batched):
         """
         out = {
             "device": self.device.to_dict(),
-            "theory": self.theory,
+            "theory": str(self.theory),
             "n_modes": self.n_modes,
             "mass_matrix": self.mass_matrix.tolist(),
             "stiffness": self.stiffness.tolist(),
@@ -381,9 +389,9 @@ class HubBeamModel(Batched):
             "frequencies_locked_hz": (self.frequencies_locked / (2 * math.pi)).tolist(),
             "frequencies_free_hub_rad_s": self.frequencies_free_hub.tolist(),
             "frequencies_free_hub_hz": (self.frequencies_free_hub / (2 * math.pi)).tolist(),
-            "kinetics": self.kinetics,
-            "nonlinearity": self.nonlinearity,
-            "clamp": self.clamp,
+            "kinetics": str(self.kinetics),
+            "nonlinearity": str(self.nonlinearity),
+            "clamp": str(self.clamp),
         }
         if hub_rate is not None:
             out["hub_rate_rad_s"] = float(hub_rate)

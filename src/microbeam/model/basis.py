@@ -31,30 +31,11 @@ import numpy as np
 
 from microbeam.errors import ParameterError
 from microbeam.model.modes import check_n_modes, mode_shapes
+from microbeam.model.spec import Clamp
 
-__all__ = ["CLAMPS", "Basis", "basis", "check_clamp"]
+__all__ = ["Basis", "basis"]
 
-#: Clamp conditions of the basis (module docstring).
-CLAMPS: tuple[str, ...] = ("natural", "kong")
 _ORDER = 20  # Gauss-Legendre points per panel
-
-
-def check_clamp(clamp: str) -> str:
-    """Return ``clamp`` if it is a name of :data:`CLAMPS`, else raise :class:`ParameterError`.
-
-    Parameters
-    ----------
-    clamp : str
-        ``"natural"`` or ``"kong"``.
-
-    Returns
-    -------
-    str
-        ``clamp``.
-    """
-    if clamp not in CLAMPS:
-        raise ParameterError(f"Unknown clamp {clamp!r}; valid clamps are {', '.join(CLAMPS)}.")
-    return clamp
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,7 +147,7 @@ def basis(n_modes: int, clamp: str = "natural", rho: float | None = None) -> Bas
         The sampled basis.
     """
     n_modes = check_n_modes(n_modes)
-    check_clamp(clamp)
+    clamp = Clamp.parse(clamp)
     if clamp == "natural":
         return _basis(n_modes, clamp, None)
     if rho is None or not (math.isfinite(rho) and rho > 0):

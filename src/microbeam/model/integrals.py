@@ -14,8 +14,9 @@ from functools import lru_cache
 import numpy as np
 
 from microbeam.docstrings import filldoc
-from microbeam.model.basis import Basis, basis, check_clamp
+from microbeam.model.basis import Basis, basis
 from microbeam.model.modes import check_n_modes
+from microbeam.model.spec import Clamp
 
 __all__ = ["ModalIntegrals", "frozen", "modal_integrals", "symmetrize4"]
 
@@ -172,4 +173,5 @@ def modal_integrals(n_modes: int, clamp: str = "natural", rho: float | None = No
         The integrals.
     """
     n_modes = check_n_modes(n_modes)
-    return _integrals(n_modes, check_clamp(clamp), None if clamp == "natural" else rho)
+    clamp = Clamp.parse(clamp)
+    return _integrals(n_modes, clamp, None if clamp == "natural" else rho)

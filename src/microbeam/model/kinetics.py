@@ -37,45 +37,27 @@ import numpy as np
 
 from microbeam.batch import Batched, bordered
 from microbeam.docstrings import filldoc
-from microbeam.errors import ParameterError
 from microbeam.model.integrals import ModalIntegrals, frozen, modal_integrals, symmetrize4
 from microbeam.model.params import Device
+from microbeam.model.spec import Kinetics
 
 __all__ = [
     "KINETICS",
     "InertiaTerms",
     "angular_momentum",
-    "check_kinetics",
     "inertia_terms",
     "kinetic_energy_at",
     "mass_matrix_at",
     "stiffness_at_rate",
 ]
 
-#: Kinetics -> (alpha, beta): the weights of the centrifugal term and of the foreshortening.
-KINETICS: dict[str, tuple[float, float]] = {
-    "paper": (0.0, 0.0),
-    "conventional": (1.0, 0.0),
-    "full": (1.0, 1.0),
+#: :class:`~microbeam.model.spec.Kinetics` -> (alpha, beta): the weights of the centrifugal term and of
+#: the foreshortening.
+KINETICS: dict[Kinetics, tuple[float, float]] = {
+    Kinetics.PAPER: (0.0, 0.0),
+    Kinetics.CONVENTIONAL: (1.0, 0.0),
+    Kinetics.FULL: (1.0, 1.0),
 }
-
-
-def check_kinetics(kinetics: str) -> str:
-    """Return ``kinetics`` if it is a name of :data:`KINETICS`, else raise :class:`ParameterError`.
-
-    Parameters
-    ----------
-    kinetics : str
-        ``"paper"``, ``"conventional"`` or ``"full"``.
-
-    Returns
-    -------
-    str
-        ``kinetics``.
-    """
-    if kinetics not in KINETICS:
-        raise ParameterError(f"Unknown kinetics {kinetics!r}; valid kinetics are {', '.join(KINETICS)}.")
-    return kinetics
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,7 +66,7 @@ class InertiaTerms(Batched):
 
     Attributes
     ----------
-    kinetics : str
+    kinetics : Kinetics
         The kinetics they describe.
     alpha, beta : float
         Weights of the centrifugal term and of the foreshortening (0 or 1).
@@ -105,7 +87,7 @@ class InertiaTerms(Batched):
         ``(..., N, N, N, N)`` quartic centrifugal term, fully symmetric [kg/m^2].
     """
 
-    kinetics: str
+    kinetics: Kinetics
     alpha: float
     beta: float
     M0: np.ndarray = field(repr=False)
@@ -127,7 +109,7 @@ class InertiaTerms(Batched):
         return self.alpha == 0.0 and self.beta == 0.0
 
 
-def inertia_terms(device: Device, n_modes: int, kinetics: str = "paper", *,
+def inertia_terms(device: Device, n_modes: int, kinetics: Kinetics | str = Kinetics.PAPER, *,
                   integrals: ModalIntegrals | None = None) -> InertiaTerms:
     """Assemble the kinetic-energy tensors of a device (or a batch of devices) for N modes.
 
@@ -137,7 +119,7 @@ def inertia_terms(device: Device, n_modes: int, kinetics: str = "paper", *,
         The device (SI); ``hub_radius`` and ``tip_mass`` enter here.
     n_modes : int
         Number of assumed modes N (eq. 3).
-    kinetics : str
+    kinetics : Kinetics or str
         ``"paper"`` (eq. 2), ``"conventional"`` or ``"full"``.
     integrals : ModalIntegrals, optional
         The modal integrals of another basis (default those of the N clamped-free modes).
@@ -148,7 +130,8 @@ def inertia_terms(device: Device, n_modes: int, kinetics: str = "paper", *,
         The tensors (module docstring); with ``hub_radius = tip_mass = 0`` and ``paper``
         kinetics ``[[M0, mb], [mb, J0]]`` is the constant mass matrix of eq. (4).
     """
-    alpha, beta = KINETICS[check_kinetics(kinetics)]
+    kinetics = Kinetics.parse(kinetics)
+    alpha, beta = KINETICS[kinetics]
     ints = modal_integrals(n_modes) if integrals is None else integrals
     bs = device.batch_shape
 

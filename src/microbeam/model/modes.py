@@ -150,7 +150,7 @@ def mode_shapes(n_modes: int, xi: np.ndarray, max_derivative: int = 4) -> np.nda
     if np.any(xi < 0.0) or np.any(xi > 1.0) or not np.all(np.isfinite(xi)):
         raise ParameterError("mode_shapes: every xi must lie in [0, 1] (xi = x / L).")
     out = np.empty((max_derivative + 1, n_modes, xi.size))
-    for r, b in enumerate(clamped_free_betas(n_modes)):
+    for r, b in enumerate(_betas(n_modes)):
         sb, cb, eb = math.sin(b), math.cos(b), math.exp(-b)
         one_minus_sigma = _one_minus_sigma(b)
         sigma = 1.0 - one_minus_sigma

@@ -17,8 +17,9 @@ from numpy.typing import ArrayLike
 
 from microbeam.batch import Batched
 from microbeam.errors import ParameterError
-from microbeam.model.assembly import HubBeamModel
+from microbeam.model.assembly import DEFAULT_SPEC, HubBeamModel
 from microbeam.model.params import TABLE1, Device, check_relative_change
+from microbeam.model.spec import ModelSpec, as_model_spec
 from microbeam.model.theories import LENGTH_SCALES
 
 __all__ = ["Plant", "check_uncertain_parameter"]
@@ -45,34 +46,30 @@ class Plant(Batched):
     _shared_fields = ("nominal",)
 
     @classmethod
-    def from_device(cls, device: Device = TABLE1, n_modes: int = 1, theory: str = "paper", *,
-                    kinetics: str = "paper", nonlinearity: str = "stretching",
-                    clamp: str = "natural") -> Plant:
+    def from_device(cls, device: Device = TABLE1, spec: ModelSpec | int = DEFAULT_SPEC,
+                    theory: str | None = None, *, n_modes: int | None = None, kinetics: str | None = None,
+                    nonlinearity: str | None = None, clamp: str | None = None) -> Plant:
         """Nominal plant of a device.
 
         Parameters
         ----------
         device : Device
             Device (SI).
-        n_modes : int
-            Modes N of the plant.
-        theory : str
-            Potential-energy formulation.
-        kinetics : str
-            Kinetic energy: ``paper`` (eq. 2), ``conventional`` or ``full`` (:mod:`microbeam.model.kinetics`).
-        nonlinearity : str
-            ``stretching`` (eq. 1), ``inextensible`` or ``linear``.
-        clamp : str
-            Clamp condition of the ``strain-gradient`` theory: ``natural`` or ``kong``
-            (:mod:`microbeam.model.basis`).
+        spec : ModelSpec
+            The plant's modes N, theory, kinetics, nonlinearity and clamp (default the paper's
+            one-mode model).
+        theory, n_modes, kinetics, nonlinearity, clamp : optional
+            The loose form of the signature before :class:`ModelSpec`, read by
+            :func:`~microbeam.model.spec.as_model_spec` (an integer ``spec`` is N).
 
         Returns
         -------
         Plant
             The plant.
         """
-        options = {"kinetics": kinetics, "nonlinearity": nonlinearity, "clamp": clamp}
-        return cls(model=HubBeamModel.from_device(device, n_modes, theory, **options), nominal=device)
+        spec = as_model_spec(spec, theory, n_modes=n_modes, kinetics=kinetics, nonlinearity=nonlinearity,
+                             clamp=clamp)
+        return cls(model=HubBeamModel.from_device(device, spec), nominal=device)
 
     @classmethod
     def from_model(cls, model: HubBeamModel, n_modes: int | None = None) -> Plant:
@@ -167,6 +164,11 @@ class Plant(Batched):
         return self.model.n_modes
 
     @property
+    def spec(self) -> ModelSpec:
+        """The plant's model spec (modes, theory, kinetics, nonlinearity, clamp)."""
+        return self.model.spec
+
+    @property
     def batch_shape(self) -> tuple[int, ...]:
         """Batch shape of the plant's model (``()`` for one plant)."""
         return self.model.batch_shape
@@ -176,9 +178,9 @@ class Plant(Batched):
         return {
             "device": self.device.to_dict(),
             "n_modes": self.n_modes,
-            "theory": self.model.theory,
-            "kinetics": self.model.kinetics,
-            "nonlinearity": self.model.nonlinearity,
+            "theory": str(self.model.theory),
+            "kinetics": str(self.model.kinetics),
+            "nonlinearity": str(self.model.nonlinearity),
             "perturbation": {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in self.perturbation},
         }
 
@@ -202,7 +204,7 @@ def as_plant(plant: Plant | HubBeamModel) -> Plant:
         return Plant.from_model(plant)
     raise ParameterError(
         f"plant must be a microbeam.Plant or HubBeamModel, got {type(plant).__name__}; "
-        f"build one with Plant.from_device(device, n_modes=...)."
+        f"build one with Plant.from_device(device, ModelSpec(n_modes=...))."
     )
 
 
@@ -228,7 +230,7 @@ def check_uncertain_parameter(name: str, model: HubBeamModel) -> None:
         theories = [t for t, s in LENGTH_SCALES.items() if name in s]
         raise ParameterError(
             f"Parameter {name!r} does not enter the {model.theory!r} theory, so perturbing it changes "
-            f"nothing; use a theory among {', '.join(theories)} (--theory / [model] theory)."
+            f"nothing; use a theory among {', '.join(theories)} (--theory / [plant] theory)."
         )
     if np.all(np.asarray(getattr(model.device, name)) == 0.0):
         raise ParameterError(

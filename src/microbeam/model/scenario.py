@@ -32,10 +32,8 @@ from pathlib import Path
 from typing import Any
 
 from microbeam.errors import ConfigError, ParameterError, UnitError
-from microbeam.model.basis import CLAMPS
-from microbeam.model.kinetics import KINETICS
 from microbeam.model.params import TABLE1, Device
-from microbeam.model.theories import NONLINEARITIES, THEORIES
+from microbeam.model.spec import Choice, Clamp, Kinetics, ModelSpec, Nonlinearity, Theory
 
 __all__ = ["Scenario", "load_config", "parse_quantity", "read_text_file", "scenario_from_dict"]
 
@@ -118,25 +116,62 @@ class Scenario:
         The device (SI).
     modes : int or None
         ``[model] modes`` if given.
-    theory : str or None
+    theory : Theory or None
         ``[model] theory`` if given.
     source : str
         Path of the file, or ``"<defaults>"``.
-    kinetics : str or None
+    kinetics : Kinetics or None
         ``[model] kinetics`` if given (``paper``, ``conventional``, ``full``).
-    nonlinearity : str or None
+    nonlinearity : Nonlinearity or None
         ``[model] nonlinearity`` if given (``stretching``, ``inextensible``, ``linear``).
-    clamp : str or None
+    clamp : Clamp or None
         ``[model] clamp`` if given (``natural``, ``kong``).
     """
 
     device: Device
     modes: int | None = None
-    theory: str | None = None
+    theory: Theory | None = None
     source: str = "<defaults>"
-    kinetics: str | None = None
-    nonlinearity: str | None = None
-    clamp: str | None = None
+    kinetics: Kinetics | None = None
+    nonlinearity: Nonlinearity | None = None
+    clamp: Clamp | None = None
+
+    def model_spec(self, defaults: ModelSpec | None = None, *, n_modes: int | None = None,
+                   theory: str | None = None, kinetics: str | None = None, nonlinearity: str | None = None,
+                   clamp: str | None = None) -> ModelSpec:
+        """The model a command runs: each field from its flag, else this file, else ``defaults``.
+
+        This is the one statement of the precedence "flag > file > default" of every command
+        (docs/cli.md); a flag left out is ``None``.
+
+        Parameters
+        ----------
+        defaults : ModelSpec, optional
+            The values where neither a flag nor the file gives one; default ``ModelSpec()`` (the
+            paper's model, eqs. 1-4). ``spinup`` passes its own (docs/cli.md, "Defaults").
+        n_modes, theory, kinetics, nonlinearity, clamp : optional
+            The flags (``--modes``, ``--theory``, ``--kinetics``, ``--nonlinearity``, ``--clamp``);
+            an invalid value is refused naming its flag.
+
+        Returns
+        -------
+        ModelSpec
+            The validated spec.
+        """
+        base = ModelSpec() if defaults is None else defaults
+        flags = {"n_modes": n_modes, "theory": theory, "kinetics": kinetics, "nonlinearity": nonlinearity,
+                 "clamp": clamp}
+        file = {"n_modes": self.modes, "theory": self.theory, "kinetics": self.kinetics,
+                "nonlinearity": self.nonlinearity, "clamp": self.clamp}
+        kinds = {"theory": Theory, "kinetics": Kinetics, "nonlinearity": Nonlinearity, "clamp": Clamp}
+        chosen = {}
+        for name, flag in flags.items():
+            if flag is not None and name in kinds:
+                flag = kinds[name].parse(flag, f"--{name}")
+            value = flag if flag is not None else file[name]
+            if value is not None:
+                chosen[name] = value
+        return base.replace(**chosen) if chosen else base
 
 
 _DEVICE_UNITS = Device.units()
@@ -252,19 +287,13 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scena
     modes = model.get("modes")
     if modes is not None and (isinstance(modes, bool) or not isinstance(modes, int) or modes < 1):
         raise ConfigError(f"{source}: model.modes = {modes!r} must be a positive integer.")
-    theory = model.get("theory")
-    if theory is not None and theory not in THEORIES:
-        raise ConfigError(
-            f"{source}: model.theory = {theory!r} is unknown; valid theories are "
-            f"{', '.join(THEORIES)}."
-        )
-    choices = {"kinetics": KINETICS, "nonlinearity": NONLINEARITIES, "clamp": CLAMPS}
-    for key, valid in choices.items():
+    choices: dict[str, Choice | None] = {}
+    kinds: dict[str, type[Choice]] = {"theory": Theory, "kinetics": Kinetics, "nonlinearity": Nonlinearity,
+                                      "clamp": Clamp}
+    for key, kind in kinds.items():
         value = model.get(key)
-        if value is not None and value not in valid:
-            raise ConfigError(
-                f"{source}: model.{key} = {value!r} is unknown; valid values are {', '.join(valid)}."
-            )
-    return Scenario(device=device, modes=modes, theory=theory, source=source,
-                    kinetics=model.get("kinetics"), nonlinearity=model.get("nonlinearity"),
-                    clamp=model.get("clamp"))
+        try:
+            choices[key] = None if value is None else kind.parse(value, f"model.{key}")
+        except ParameterError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+    return Scenario(device=device, modes=modes, source=source, **choices)

@@ -63,18 +63,15 @@ import numpy as np
 
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.model.basis import check_clamp
 from microbeam.model.integrals import ModalIntegrals, modal_integrals
 from microbeam.model.params import Device
+from microbeam.model.spec import Clamp, Nonlinearity, Theory
 
 __all__ = [
     "LENGTH_SCALES",
-    "NONLINEARITIES",
     "THEORIES",
     "EnergyCoefficients",
     "basis_integrals",
-    "check_nonlinearity",
-    "check_theory",
     "elastic_tensors",
     "energy_coefficients",
     "with_length_scale",
@@ -142,68 +139,24 @@ def _strain_gradient(d: Device) -> EnergyCoefficients:
     )
 
 
-#: Registry of potential-energy formulations: name -> coefficient builder.
-THEORIES: dict[str, Callable[[Device], EnergyCoefficients]] = {
-    "paper": _paper,
-    "classical": _classical,
-    "couple-stress": _couple_stress,
-    "strain-gradient": _strain_gradient,
+#: Registry of potential-energy formulations: :class:`~microbeam.model.spec.Theory` -> coefficient builder.
+THEORIES: dict[Theory, Callable[[Device], EnergyCoefficients]] = {
+    Theory.PAPER: _paper,
+    Theory.CLASSICAL: _classical,
+    Theory.COUPLE_STRESS: _couple_stress,
+    Theory.STRAIN_GRADIENT: _strain_gradient,
 }
 
 
 #: The device length-scale fields each theory uses (the others do not enter its energy).
-LENGTH_SCALES: dict[str, tuple[str, ...]] = {
-    "paper": ("length_scale",),
-    "classical": (),
-    "couple-stress": ("length_scale",),
-    "strain-gradient": ("l0", "l1", "l2"),
+LENGTH_SCALES: dict[Theory, tuple[str, ...]] = {
+    Theory.PAPER: ("length_scale",),
+    Theory.CLASSICAL: (),
+    Theory.COUPLE_STRESS: ("length_scale",),
+    Theory.STRAIN_GRADIENT: ("l0", "l1", "l2"),
 }
 
 
-def check_theory(theory: str) -> str:
-    """Return ``theory`` if it is a registered name, else raise :class:`ParameterError`.
-
-    Parameters
-    ----------
-    theory : str
-        A name of :data:`THEORIES`.
-
-    Returns
-    -------
-    str
-        ``theory``.
-    """
-    if theory not in THEORIES:
-        raise ParameterError(
-            f"Unknown theory {theory!r}; valid theories are {', '.join(THEORIES)}."
-        )
-    return theory
-
-
-#: Geometric nonlinearities of the beam: ``stretching`` (eq. 1 as the theory writes it: mid-plane
-#: stretching of an axially restrained beam), ``inextensible`` (the curvature nonlinearity of a
-#: clamped-free beam, 1/2 c22 int w''^2 (1 + w'^2), Crespo da Silva & Glynn 1978) and ``linear``.
-NONLINEARITIES: tuple[str, ...] = ("stretching", "inextensible", "linear")
-
-
-def check_nonlinearity(nonlinearity: str) -> str:
-    """Return ``nonlinearity`` if it is in :data:`NONLINEARITIES`, else raise :class:`ParameterError`.
-
-    Parameters
-    ----------
-    nonlinearity : str
-        ``"stretching"``, ``"inextensible"`` or ``"linear"``.
-
-    Returns
-    -------
-    str
-        ``nonlinearity``.
-    """
-    if nonlinearity not in NONLINEARITIES:
-        raise ParameterError(
-            f"Unknown nonlinearity {nonlinearity!r}; valid nonlinearities are {', '.join(NONLINEARITIES)}."
-        )
-    return nonlinearity
 
 
 def energy_coefficients(
@@ -229,8 +182,8 @@ def energy_coefficients(
     EnergyCoefficients
         The coefficients in SI units.
     """
-    c = THEORIES[check_theory(theory)](device)
-    check_nonlinearity(nonlinearity)
+    c = THEORIES[Theory.parse(theory)](device)
+    nonlinearity = Nonlinearity.parse(nonlinearity)
     if nonlinearity == "inextensible":
         return EnergyCoefficients(c22=c.c22, c33=c.c33, c24=c.c24, d1122=0.5 * c.c22)
     if nonlinearity == "linear":
@@ -259,7 +212,7 @@ def with_length_scale(device: Device, theory: str, length_scale: float) -> Devic
     Device
         The modified device.
     """
-    check_theory(theory)
+    theory = Theory.parse(theory)
     if theory == "classical":
         if length_scale != 0.0:
             raise ParameterError(
@@ -287,7 +240,7 @@ def elastic_tensors(
     theory : str
         Potential-energy formulation (:data:`microbeam.model.theories.THEORIES`).
     nonlinearity : str
-        Geometric nonlinearity (:data:`microbeam.model.theories.NONLINEARITIES`).
+        Geometric nonlinearity (:class:`microbeam.model.spec.Nonlinearity`).
     integrals : ModalIntegrals, optional
         The modal integrals of another basis (default the N clamped-free modes).
 
@@ -333,7 +286,7 @@ def basis_integrals(device: Device, n_modes: int, theory: str, clamp: str = "nat
     ModalIntegrals
         The integrals.
     """
-    if check_clamp(clamp) == "natural":
+    if Clamp.parse(clamp) == "natural":
         return modal_integrals(n_modes)
     c = energy_coefficients(device, theory)
     if device.batch_shape or not np.all(np.asarray(c.c33) > 0):

@@ -38,6 +38,7 @@ from microbeam.docstrings import filldoc
 from microbeam.io import make_dirs_durable, to_jsonable, write_json_atomic, write_netcdf_atomic
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.paper.claims import figure2_run, figure3_run, figure4_claims, figure4_run
 from microbeam.paper.measures import envelope_rate
 from microbeam.progress import progress_bar
@@ -177,7 +178,8 @@ def run_reproduction(*, settings: ReproduceSettings | None = None, gains: Gains 
     """
     s = settings or ReproduceSettings()
     model = HubBeamModel.from_device()
-    plant = Plant.from_device(model.device, 1, model.theory, kinetics=kinetics, nonlinearity=nonlinearity)
+    plant = Plant.from_device(model.device, ModelSpec(1, model.theory, kinetics=kinetics,
+                                                      nonlinearity=nonlinearity))
     x0 = initial_state(plant, q_f=s.q_f0)
     start = time.perf_counter()
     datasets: dict[str, xr.Dataset] = {}

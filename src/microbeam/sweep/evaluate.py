@@ -129,13 +129,14 @@ def assemble(spec: SweepSpec, params: dict[str, np.ndarray]) -> SweepSystems:
         plant_d[d.parameter] = np.asarray(params[d.name], dtype=float)
         if d.target == "both":
             design_d[d.parameter] = plant_d[d.parameter]
-    design = HubBeamModel.from_device(spec.nominal.with_changes(design_d).broadcast_to((U,)), 1, spec.theory)
+    design_device = spec.nominal.with_changes(design_d).broadcast_to((U,))
+    design = HubBeamModel.from_device(design_device, spec.design_spec)
     gains = Gains(abar=(params["abar1"], params["abar2"], params["abar3"]), epsbar=params["epsbar"],
                   omegabar=params["omegabar"])
     singular, zero_d = degenerate_designs(design, gains.to_si(design))
     valid = np.asarray(check_gains(design, gains).valid) & ~np.asarray(singular) & ~np.asarray(zero_d)
     rows = np.flatnonzero(valid)
-    plant = Plant.from_device(spec.nominal, spec.n_modes, spec.theory).with_changes(plant_d)
+    plant = Plant.from_device(spec.nominal, spec.plant_spec).with_changes(plant_d)
     omega1 = np.broadcast_to(plant.model.omega1, (U,))
     if rows.size == 0:
         return SweepSystems(valid=valid, rows=rows, omega1=omega1, controller=None, loop=None)

@@ -24,6 +24,7 @@ from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import TABLE1, Device
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.progress import progress_bar
 
 __all__ = ["ParetoFront", "pareto_front"]
@@ -193,7 +194,7 @@ def pareto_front(
         torque = [results[j].nominal_peak_torque for j in best]
         gains = [results[j].gains.to_dict() for j in best]
         advance(1)
-        model = HubBeamModel.from_device(device, 1, theory)
+        model = HubBeamModel.from_device(device, ModelSpec(1, theory))
         plant = Plant.from_model(model, n_modes)
         dctrl = default_design(model)
         d_scales = np.linspace(0.0, sc[-1], 21)

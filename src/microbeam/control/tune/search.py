@@ -32,6 +32,7 @@ from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import TABLE1, Device
 from microbeam.model.plant import Plant
+from microbeam.model.spec import ModelSpec
 from microbeam.progress import progress_bar
 
 __all__ = ["default_design", "default_search_grid", "tune"]
@@ -212,7 +213,7 @@ def tune(
     if not isinstance(device, Device):
         raise ParameterError(f"device must be a microbeam Device, got {type(device).__name__}.")
     space = space or default_space("paper" if design_modes == 1 else "nmode")
-    model = HubBeamModel.from_device(device, design_modes, theory)
+    model = HubBeamModel.from_device(device, ModelSpec(design_modes, theory))
     problem = TuneProblem(model, Plant.from_model(model, n_modes), unc, space, obj)
     n_axis = (
         _positive_int("search_grid", search_grid, 2)
@@ -285,7 +286,7 @@ def tune(
         advance(1)
         defaults = None
         if compare_defaults:
-            m1 = model if design_modes == 1 else HubBeamModel.from_device(device, 1, theory)
+            m1 = model if design_modes == 1 else HubBeamModel.from_device(device, ModelSpec(1, theory))
             dctrl = default_design(m1)
         if compare_defaults and dctrl is None:
             violated = [f"{c.equation} {c.expression}" for c in check_gains(m1, DEFAULT_GAINS).violated]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ from microbeam.control.gains import DEFAULT_GAINS
 from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import DEFAULT_OPTIONS, SolverOptions
 from microbeam.model.params import PARAMETER_NAMES, TABLE1, Device
-from microbeam.model.theories import THEORIES
+from microbeam.model.spec import Clamp, Kinetics, ModelSpec, Nonlinearity, Theory
 from microbeam.sweep.spec.dimension import Dimension, check_target, delta_check, gain_check, parse_dimension
 from microbeam.sweep.spec.schema import (
     DEFAULT_SWEEP_METHOD,
@@ -37,7 +38,7 @@ _MAX_MODES = 20
 _SECTIONS = ("sweep", "plant", "nominal", "horizon", "solver", "gains", "device", "initial")
 _SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "sweep": ("design", "samples", "seed", "chunk_size"),
-    "plant": ("n_modes", "theory"),
+    "plant": ("modes", "n_modes", "theory", "kinetics", "nonlinearity", "clamp"),
     "horizon": ("t_end", "periods"),
     "solver": ("rtol", "atol", "settling_band", "coarse_points", "max_steps", "bound", "method",
                "steps_per_period", "device"),
@@ -48,6 +49,7 @@ _SECTION_KEYS: dict[str, tuple[str, ...]] = {
 _DEFAULT_GAINS = dict(
     zip(GAIN_NAMES, (*DEFAULT_GAINS.abar, DEFAULT_GAINS.epsbar, DEFAULT_GAINS.omegabar), strict=True)
 )  # the defaults of a [gains] table
+_PLANT = ModelSpec()  # the defaults of a [plant] table
 _INITIAL_UNITS = {"q_f0": "m", "q_theta0": "rad"}
 _DEFAULT_INITIAL = {"q_f0": 1e-7, "q_theta0": 0.0}
 
@@ -166,16 +168,26 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
     )
 
     pl = tables["plant"]
+    if "n_modes" in pl:
+        if "modes" in pl:
+            fail("plant.modes and plant.n_modes both give the number of modes; keep plant.modes.")
+        warnings.warn(f"{source}: plant.n_modes is the old name of plant.modes (the scenario's key); "
+                      f"write modes = {pl['n_modes']!r}.", DeprecationWarning, stacklevel=4)
+    key = "plant.n_modes" if "n_modes" in pl else "plant.modes"
     n_modes = read_integer(
-        "plant.n_modes",
-        pl.get("n_modes", 1),
+        key,
+        pl.get("n_modes", pl.get("modes", 1)),
         1,
         _MAX_MODES,
         "give the number of plant modes N (the controller uses mode 1)",
     )
-    theory = pl.get("theory", "paper")
-    if theory not in THEORIES:
-        fail(f"plant.theory = {theory!r} is unknown; valid theories are {', '.join(THEORIES)}.")
+    choices = {}
+    for name, kind in (("theory", Theory), ("kinetics", Kinetics), ("nonlinearity", Nonlinearity),
+                       ("clamp", Clamp)):
+        try:
+            choices[name] = kind.parse(pl.get(name, getattr(_PLANT, name)), f"plant.{name}")
+        except MicrobeamError as exc:
+            fail(str(exc))
 
     nominal = _nominal(data.get("nominal", {}))
 
@@ -277,7 +289,6 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
         seed=seed,
         chunk_size=chunk_size,
         n_modes=n_modes,
-        theory=theory,
         nominal=nominal,
         t_end=t_end,
         periods=periods,
@@ -290,6 +301,7 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
         dimensions=tuple(dims),
         method=method,
         steps_per_period=steps,
+        **choices,
         device=device,
         source=source,
         text=text,

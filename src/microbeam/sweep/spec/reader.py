@@ -13,7 +13,7 @@ except ``[horizon]``)::
     chunk_size = 1000          # samples per committed chunk of the store
 
     [plant]
-    n_modes = 1                # modes N of the simulated plant
+    modes = 1                  # modes N of the simulated plant (old name: n_modes)
     theory = "paper"           # potential-energy formulation (plant and design model)
 
     [nominal]                  # nominal device, keys and units of a scenario's [device]

@@ -21,6 +21,7 @@ from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import SolverOptions
 from microbeam.integrate.rk_methods import RK_METHODS
 from microbeam.model.params import PARAMETER_NAMES, Device
+from microbeam.model.spec import Clamp, Kinetics, ModelSpec, Nonlinearity, Theory
 from microbeam.sweep.spec.dimension import Dimension
 
 __all__ = [
@@ -45,6 +46,10 @@ DEFAULT_SWEEP_METHOD = "dopri5"
 SWEEP_DEVICES: tuple[str, ...] = ("cpu", "gpu")
 #: Version tag of the canonical spec (part of the hash).
 SPEC_FORMAT = "microbeam-sweep-spec/1"
+
+#: The plant choices of ``ModelSpec()`` left out of the canonical form (:meth:`SweepSpec.to_dict`).
+_PLANT_DEFAULTS = {k: v for k, v in ModelSpec().to_dict().items()
+                   if k in ("kinetics", "nonlinearity", "clamp")}
 #: Normalised gains a sweep can vary (docs/gains.md).
 GAIN_NAMES: tuple[str, ...] = GAINS
 #: Initial-condition dimensions: first modal coordinate [m] and hub angle [rad].
@@ -77,7 +82,7 @@ class SweepSpec:
         Samples per committed chunk.
     n_modes : int
         Modes N of the plant (the controller is designed on one mode).
-    theory : str
+    theory : Theory
         Potential-energy formulation of plant and design model.
     nominal : Device
         Nominal device (SI); relative changes are taken from it.
@@ -103,6 +108,12 @@ class SweepSpec:
         ``"rk4-fixed"`` (fixed RK4 steps, :func:`microbeam.integrate.fixed.integrate_fixed`).
     steps_per_period : float or None
         Steps per period of the fastest mode for ``"rk4-fixed"`` (None otherwise).
+    kinetics : Kinetics
+        Kinetic energy of the plant (``[plant] kinetics``; the design model keeps eq. 2).
+    nonlinearity : Nonlinearity
+        Geometric nonlinearity of the plant (``[plant] nonlinearity``; the design model keeps eq. 1).
+    clamp : Clamp
+        Clamp condition of the plant's basis (``[plant] clamp``).
     device : str
         ``"cpu"`` (lane-batched engine) or ``"gpu"`` (:func:`microbeam.integrate.gpu.integrate_gpu`);
         where it runs, not what: not part of the hash.
@@ -117,7 +128,7 @@ class SweepSpec:
     seed: int | None
     chunk_size: int
     n_modes: int
-    theory: str
+    theory: Theory
     nominal: Device
     t_end: float | None
     periods: float | None
@@ -130,11 +141,25 @@ class SweepSpec:
     dimensions: tuple[Dimension, ...]
     method: str = DEFAULT_SWEEP_METHOD
     steps_per_period: float | None = None
+    kinetics: Kinetics = Kinetics.PAPER
+    nonlinearity: Nonlinearity = Nonlinearity.STRETCHING
+    clamp: Clamp = Clamp.NATURAL
     device: str = field(default="cpu", compare=False)
     source: str = field(default="<dict>", compare=False)
     text: str = field(default="", compare=False, repr=False)
 
     # ---------------------------------------------------------------------------------------
+    @property
+    def plant_spec(self) -> ModelSpec:
+        """The simulated plant's :class:`~microbeam.model.spec.ModelSpec` (the ``[plant]`` table)."""
+        return ModelSpec(self.n_modes, self.theory, self.kinetics, self.nonlinearity, self.clamp)
+
+    @property
+    def design_spec(self) -> ModelSpec:
+        """The design model's spec: one mode, the plant's theory, eqs. (1)-(2) (the controlled
+        Lagrangian of eqs. 5-20 needs a constant mass matrix)."""
+        return ModelSpec(1, self.theory)
+
     @property
     def solver_options(self) -> SolverOptions:
         """The spec's solver options (a compiled method; ``"rk4-fixed"`` uses only the bound)."""
@@ -174,7 +199,12 @@ class SweepSpec:
             "n_samples": self.n_samples,
             "seed": self.seed,
             "chunk_size": self.chunk_size,
-            "plant": {"n_modes": self.n_modes, "theory": self.theory},
+            # the plant's choices beyond N and theory enter only when not the defaults, so the
+            # hashes of specs written before they existed are unchanged
+            "plant": {"n_modes": self.n_modes, "theory": str(self.theory),
+                      **{k: str(v) for k, v in (("kinetics", self.kinetics),
+                                                ("nonlinearity", self.nonlinearity), ("clamp", self.clamp))
+                         if v != _PLANT_DEFAULTS[k]}},
             "nominal": self.nominal.to_dict(),
             "horizon": {"t_end_s": self.t_end, "periods": self.periods},
             "solver": {
@@ -360,7 +390,10 @@ def spec_from_canonical(data: dict[str, Any], *, source: str = "<store>", text: 
             seed=data["seed"],
             chunk_size=int(data["chunk_size"]),
             n_modes=int(data["plant"]["n_modes"]),
-            theory=data["plant"]["theory"],
+            theory=Theory.parse(data["plant"]["theory"]),
+            kinetics=Kinetics.parse(data["plant"].get("kinetics", "paper")),
+            nonlinearity=Nonlinearity.parse(data["plant"].get("nonlinearity", "stretching")),
+            clamp=Clamp.parse(data["plant"].get("clamp", "natural")),
             nominal=Device(**data["nominal"]),
             t_end=hz["t_end_s"],
             periods=hz["periods"],
