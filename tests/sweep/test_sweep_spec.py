@@ -284,3 +284,22 @@ def test_plant_table_is_the_model_spec_and_keeps_old_hashes() -> None:
     assert again.hash == full.hash and again.plant_spec == full.plant_spec
     with pytest.raises(ConfigError, match=r"plant\.modes and plant\.n_modes both give"):
         spec_from_toml(GRID.replace("modes = 2", "modes = 2\nn_modes = 2"))
+
+
+def test_gains_file_gives_the_gains_and_table_keys_override_it(tmp_path) -> None:
+    (tmp_path / "g.json").write_text(json.dumps({"abar": [1.1, 1.8, 0.9], "epsbar": 0.7, "omegabar": 0.25}),
+                                     encoding="utf-8")
+    path = tmp_path / "s.toml"
+    path.write_text('[horizon]\nperiods = 1\n[gains]\nfile = "g.json"\nomegabar = { values = [0.1, 0.2] }\n',
+                    encoding="utf-8")
+    s = load_spec(path)
+    inp = s.inputs()
+    assert s.n_samples == 2 and list(inp["abar2"]) == [1.8, 1.8] and list(inp["epsbar"]) == [0.7, 0.7]
+    assert list(inp["omegabar"]) == [0.1, 0.2]
+    (tmp_path / "g.json").write_text(json.dumps({"abar": [1.1, 1.8, 0.9], "epsbar": 0.8, "omegabar": 0.25}),
+                                     encoding="utf-8")
+    assert load_spec(path).hash != s.hash  # the file's values are part of the spec
+    with pytest.raises(ConfigError, match=r"gains\.file = 'missing\.json': Gains file .* does not exist"):
+        spec_from_toml('[horizon]\nperiods = 1\n[gains]\nfile = "missing.json"\n', base_dir=tmp_path)
+    with pytest.raises(ConfigError, match=r"gains\.file = 3 must be the path of a JSON gains file"):
+        spec_from_toml("[horizon]\nperiods = 1\n[gains]\nfile = 3\n")

@@ -23,6 +23,7 @@ from microbeam.control.tune.confirmation import envelope_rate
 from microbeam.control.tune.set_certificate import set_decay
 from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
+from microbeam.model.params import TABLE1
 from microbeam.model.plant import Plant
 from microbeam.model.spec import ModelSpec
 
@@ -266,7 +267,6 @@ def test_tune_on_a_device_where_the_default_gains_are_invalid():
 
     from microbeam.control.tune.search import default_design, tune
     from microbeam.model.assembly import HubBeamModel
-    from microbeam.model.params import TABLE1
 
     link = dataclasses.replace(TABLE1, length=1.0, width=0.02, thickness=0.003, youngs_modulus=70e9,
                                density=2700.0, hub_inertia=0.01, hub_radius=0.05, tip_mass=0.05)
@@ -275,3 +275,19 @@ def test_tune_on_a_device_where_the_default_gains_are_invalid():
     assert res.defaults["valid"] is False
     assert "(26) a1 a3 - a2^2 > 0" in res.defaults["violated"]
     assert res.certificate.stable
+
+
+def test_tune_on_the_full_kinetics_plant_certifies_that_plant():
+    """``tune(plant=ModelSpec(kinetics="full", ...))``: the search, the certificate and its nonlinear
+    confirmation run on the full-kinematics plant (the design model keeps eq. 2)."""
+    spec = ModelSpec(1, kinetics="full", nonlinearity="inextensible")
+    device = TABLE1.replace(hub_radius=20e-6)
+    kw = {"seed": 1, "maxiter": 3, "restarts": 1, "popsize": 4, "compare_defaults": False,
+          "certificate_grid": 21}
+    r = tune("length=-0.05:0.05", device=device, plant=spec, **kw)
+    assert r.plant.spec == spec and r.controller.model.kinetics == "paper"
+    again = certify(r.controller, Plant.from_device(device, spec), r.certified_set, n_grid=21, confirm=True)
+    assert again.worst_case_decay_rate == pytest.approx(r.worst_case_decay_rate, rel=1e-12)
+    assert again.nonlinear.envelope_rate_1_s == pytest.approx(r.certificate.nonlinear.envelope_rate_1_s,
+                                                              rel=1e-12)
+    assert (r.plant.model.inertia.alpha, r.plant.model.inertia.beta) == (1.0, 1.0)  # M(q), centrifugal terms

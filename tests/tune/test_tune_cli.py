@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from microbeam.control.gains import load_gains_file
@@ -137,3 +138,56 @@ def test_tune_errors_are_one_line(cli_error, args, fragments):
 
 def test_tune_without_uncertainty_is_a_usage_error(cli_error):
     cli_error(("tune",), 2, "--uncertainty")
+
+
+def _microbeam(args, cwd, timeout=300):
+    return subprocess.run([sys.executable, "-m", "microbeam", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=timeout, check=False)
+
+
+def test_tune_gains_out_feeds_a_sweep_spec_in_real_processes(tmp_path, repo_root):
+    """``tune --gains-out g.json`` then a sweep spec with ``[gains] file = "g.json"`` (relative to the
+    spec) runs, and its samples carry the tuned gains; ``--epsbar`` and its alias ``--eps`` are one flag."""
+    gains = tmp_path / "g.json"
+    proc = _microbeam(["tune", "--uncertainty", "length=-0.1:0.1", "--seed", "3", *QUICK, "--json",
+                       "--gains-out", gains], repo_root)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["gains_file"] == str(gains)
+    assert json.loads(gains.read_text(encoding="utf-8")) == out["gains"]
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('[sweep]\nchunk_size = 2\n[horizon]\nperiods = 2\n[gains]\nfile = "g.json"\n'
+                    "omegabar = { values = [0.2, 0.3] }\n", encoding="utf-8")
+    store = tmp_path / "s.zarr"
+    proc = _microbeam(["sweep", spec, "--store", store, "--workers", "1", "--json"], tmp_path.parent)
+    assert proc.returncode == 0, proc.stderr
+    rep = json.loads(proc.stdout)
+    assert rep["complete"] and rep["status_counts"] == {"success": 2}
+    import xarray as xr
+
+    ds = xr.open_zarr(store)
+    for i, name in enumerate(("abar1", "abar2", "abar3")):
+        assert np.all(ds[name].values == out["gains"]["abar"][i])
+    assert np.all(ds["epsbar"].values == out["gains"]["epsbar"])
+    np.testing.assert_array_equal(ds["omegabar"].values, [0.2, 0.3])
+    runs = [_microbeam(["design", flag, "0.7", "--json"], repo_root) for flag in ("--epsbar", "--eps")]
+    assert [r.returncode for r in runs] == [0, 0], [r.stderr for r in runs]
+    eps = [json.loads(r.stdout)["gains"]["epsbar"] for r in runs]
+    assert eps == [0.7, 0.7]
+
+
+def test_gains_out_refuses_an_nmode_design_before_work(tmp_path, repo_root):
+    proc = _microbeam(["tune", "--uncertainty", "length=-0.1:0.1", "--modes", "2", "--design-modes", "2",
+                       "--gains-out", tmp_path / "g.json"], repo_root, timeout=120)
+    assert proc.returncode == 2 and "--gains-out writes the one-mode gains" in proc.stderr
+    assert not (tmp_path / "g.json").exists()
+
+
+def test_tune_takes_the_kinetics_of_the_plant_in_a_real_process(repo_root):
+    proc = _microbeam(["tune", "--uncertainty", "length=-0.05:0.05", "--kinetics", "full", "--nonlinearity",
+                       "inextensible", "--maxiter", "2", "--restarts", "1", "--json"], repo_root)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["plant"] == {"n_modes": 1, "theory": "paper", "kinetics": "full",
+                            "nonlinearity": "inextensible", "clamp": "natural"}
+    assert out["nonlinear_confirmation"] is not None and out["gains_valid"]

@@ -407,7 +407,9 @@ def gains_from_flags(a: list[float] | None, eps: float | None, omega: float | No
 
 AOpt = Annotated[tuple[float, float, float] | None,
                  typer.Option("--a", help="abar1 abar2 abar3: M-hat^-1 relative to M^-1 (eq. 10).")]
-EpsOpt = Annotated[float | None, typer.Option("--eps", help="epsbar = eps/(m22 omega_1^2) (eq. 20).")]
+EpsOpt = Annotated[float | None, typer.Option(
+    "--epsbar", "--eps", help="epsbar = eps/(m22 omega_1^2) (eq. 20), the name of every gains file; "
+                              "--eps is an alias.")]
 OmegaOpt = Annotated[float | None, typer.Option("--omega", help="omegabar = omega/(m22 omega_1) (eq. 14).")]
 SiOpt = Annotated[bool, typer.Option("--si", help="Read --a/--eps/--omega as SI values.")]
 GainsFileOpt = Annotated[Path | None, typer.Option(

@@ -16,8 +16,18 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from microbeam.cli.common import CliExitError, ConfigOpt, JsonOpt, console, output_file, print_json
+from microbeam.cli.common import (
+    CliExitError,
+    ConfigOpt,
+    JsonOpt,
+    KineticsOpt,
+    NonlinearityOpt,
+    console,
+    output_file,
+    print_json,
+)
 from microbeam.errors import ParameterError
+from microbeam.io import write_json_atomic
 
 __all__ = ["tune_cmd"]
 
@@ -141,6 +151,17 @@ def tune_cmd(
     restarts: Annotated[
         int, typer.Option("--restarts", help="Independent searches; the best is kept.")
     ] = 3,
+    kinetics: KineticsOpt = None,
+    nonlinearity: NonlinearityOpt = None,
+    gains_out: Annotated[
+        Path | None,
+        typer.Option(
+            "--gains-out",
+            help="Also write the tuned normalised gains to this JSON file ({'abar': [...], 'epsbar': e, "
+            "'omegabar': w}): --gains-file of every command and [gains] file of a sweep spec read it "
+            "(one-mode designs only).",
+        ),
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Tune CL gains for robustness over an uncertainty set, with a certificate (docs/tuning.md).
@@ -157,10 +178,16 @@ def tune_cmd(
     from microbeam.model.scenario import load_config
 
     output_file(plot, "--plot", FIGURE_SUFFIXES)  # the path policy of every command (microbeam.io)
+    output_file(gains_out, "--gains-out", (".json",))
+    if gains_out is not None and design_modes != 1:
+        raise CliExitError(2, f"error: --gains-out writes the one-mode gains (abar, epsbar, omegabar); the "
+                              f"{design_modes}-mode design has other gains, so drop --gains-out or use "
+                              f"--design-modes 1 (its gains are in the --json output).")
     sc = load_config(config)
     n_plant = modes if modes is not None else (sc.modes or 1)
     if n_plant < 1 or design_modes < 1:
         raise ParameterError(f"--modes {n_plant} and --design-modes {design_modes} must be >= 1.")
+    plant = sc.model_spec(n_modes=n_plant, kinetics=kinetics, nonlinearity=nonlinearity)
     obj = TuneObjective(
         kind=objective,
         min_decay=min_decay,
@@ -171,7 +198,7 @@ def tune_cmd(
         max_feedback_gain=max_gain,
     )
     space = default_space("paper" if design_modes == 1 else "nmode").with_bounds(_bounds(bounds))
-    theory = sc.theory or "paper"
+    theory = plant.theory
     res = tune(
         uncertainty,
         device=sc.device,
@@ -179,6 +206,7 @@ def tune_cmd(
         n_modes=n_plant,
         design_modes=design_modes,
         theory=theory,
+        plant=plant,
         space=space,
         seed=seed,
         maxiter=maxiter,
@@ -186,6 +214,7 @@ def tune_cmd(
         progress=True,
     )
     out = res.to_dict()
+    out["plant"] = res.plant.spec.to_dict()  # the plant the search and the certificate ran on
     if n_plant > 1:
         out["comparison"] = _comparison(res).to_dict()
     if plot is not None:
@@ -198,6 +227,7 @@ def tune_cmd(
             n_modes=n_plant,
             design_modes=design_modes,
             theory=theory,
+            plant=plant,
             seed=seed,
             maxiter=maxiter,
             progress=True,
@@ -210,6 +240,9 @@ def tune_cmd(
             ) from None
         out["pareto"] = front.to_dict()
         out["plot"] = str(plot)
+    if gains_out is not None and res.check.valid:
+        write_json_atomic(res.gains.to_dict(), gains_out)
+        out["gains_file"] = str(gains_out)
     if as_json:
         print_json(out)
     else:
@@ -284,6 +317,8 @@ def _print(res, out: dict) -> None:
         console.print(t)
     if out.get("plot"):
         console.print(f"Pareto figure written to {out['plot']}")
+    if out.get("gains_file"):
+        console.print(f"Gains written to {out['gains_file']} (--gains-file, or [gains] file of a sweep spec)")
     d = res.defaults
     worst = cert.worst_case_decay_rate
     verdict = "stable over the whole set" if cert.stable else "NOT stable over the whole set"

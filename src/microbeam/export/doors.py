@@ -235,7 +235,7 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
         "C3": np.asarray(model.cubic_coefficients), "tip": np.asarray(model.tip),
         "frequencies_locked_rad_s": np.asarray(summary["frequencies_locked_rad_s"]),
         "frequencies_free_hub_rad_s": np.asarray(summary["frequencies_free_hub_rad_s"]),
-        "n_modes": model.n_modes, "theory": model.theory,
+        "n_modes": model.n_modes, "theory": str(model.theory),
         "device": model.device.to_dict(), "device_units": Device.units(),
         "equations": "M q'' + [K q_f + C3(q_f,q_f,q_f); 0] = [0; tau], U = 1/2 q_f' K q_f + "
                      "sum Q_rstu q_r q_s q_t q_u, C3 = 4 Q (eq. 4 in N modes); x = (q, qdot)",

@@ -71,13 +71,13 @@ class Choice(enum.StrEnum):
         ------
         ParameterError
             ``value`` is not a string, is empty, or names no member; the message lists the valid names
-            (``Unknown kinetics 'fast' (--kinetics); valid kinetics are ...`` for a flag or no key,
+            (``Unknown kinetics 'fast'; valid kinetics are ...`` for a flag or no key,
             ``plant.kinetics = 'fast' is unknown; valid kinetics are ...`` for a file key).
         """
         if isinstance(value, cls):
             return value
-        if key is None or key.startswith("-"):
-            where = f"{cls._noun()} {value!r}" + ("" if key is None else f" ({key})")
+        if key is None or key.startswith("-"):  # a flag's message is the library's (docs/cli.md table)
+            where = f"{cls._noun()} {value!r}"
             unknown = f"Unknown {where}"
         else:
             where = f"{key} = {value!r}"

@@ -105,6 +105,7 @@ def pareto_front(
     n_modes: int = 1,
     design_modes: int = 1,
     theory: str = "paper",
+    plant: ModelSpec | None = None,
     seed: int = 0,
     maxiter: int | None = None,
     popsize: int = 15,
@@ -127,6 +128,8 @@ def pareto_front(
         Modes of the plant and of the design (as in :func:`tune`).
     theory : str
         Potential-energy formulation.
+    plant : ModelSpec, optional
+        The plant's model (as in :func:`tune`; its N and theory replace ``n_modes`` and ``theory``).
     seed : int
         Seed of every search.
     maxiter : int, optional
@@ -167,6 +170,7 @@ def pareto_front(
                     n_modes=n_modes,
                     design_modes=design_modes,
                     theory=theory,
+                    plant=plant,
                     seed=seed,
                     maxiter=maxiter,
                     popsize=popsize,
@@ -194,8 +198,8 @@ def pareto_front(
         torque = [results[j].nominal_peak_torque for j in best]
         gains = [results[j].gains.to_dict() for j in best]
         advance(1)
-        model = HubBeamModel.from_device(device, ModelSpec(1, theory))
-        plant = Plant.from_model(model, n_modes)
+        model = HubBeamModel.from_device(device, ModelSpec(1, theory if plant is None else plant.theory))
+        plant_model = Plant.from_model(model, n_modes) if plant is None else Plant.from_device(device, plant)
         dctrl = default_design(model)
         d_scales = np.linspace(0.0, sc[-1], 21)
         if dctrl is None:  # the paper's gains violate eq. (26) on this device: nothing to compare
@@ -203,11 +207,11 @@ def pareto_front(
         else:
             d_decay = [
                 certify(
-                    dctrl, plant, unc.scaled(max(r, 1e-9)), n_grid=41, n_starts=1, confirm=False
+                    dctrl, plant_model, unc.scaled(max(r, 1e-9)), n_grid=41, n_starts=1, confirm=False
                 ).worst_case_decay_rate
                 for r in d_scales
             ]
-            d_torque = nominal_peak_torque(plant, dctrl, obj.initial_deflection, obj.torque_periods)
+            d_torque = nominal_peak_torque(plant_model, dctrl, obj.initial_deflection, obj.torque_periods)
         advance(1)
     return ParetoFront(
         uncertainty=unc,

@@ -141,6 +141,7 @@ def tune(
     n_modes: int = 1,
     design_modes: int = 1,
     theory: str = "paper",
+    plant: ModelSpec | None = None,
     space: GainSpace | None = None,
     seed: int = 0,
     restarts: int = 3,
@@ -172,6 +173,11 @@ def tune(
         controlled Lagrangian (docs/nmode.md).
     theory : str
         Potential-energy formulation of design model and plant.
+    plant : ModelSpec, optional
+        The plant's model, any kinetics and nonlinearity (default ``ModelSpec(n_modes, theory)``:
+        eqs. 1-2); its N and theory replace ``n_modes`` and ``theory``. The design model keeps
+        eq. (2) (a constant mass matrix, as eqs. 5-20 need); the search, the certificate and the
+        nonlinear confirmation all run on this plant.
     space : GainSpace, optional
         Box of searched gains (default :func:`default_space` of the family).
     seed : int
@@ -204,6 +210,10 @@ def tune(
         Gains, certificate, search summary and timings.
     """
     t0 = time.perf_counter()
+    if plant is not None:
+        if not isinstance(plant, ModelSpec):
+            raise ParameterError(f"plant must be a microbeam ModelSpec, got {type(plant).__name__}.")
+        n_modes, theory = plant.n_modes, plant.theory
     unc = uncertainty if isinstance(uncertainty, UncertaintySet) else parse_uncertainty(uncertainty)
     obj = objective if isinstance(objective, TuneObjective) else TuneObjective(kind=objective)
     n_modes, design_modes = _positive_int("n_modes", n_modes), _positive_int("design_modes", design_modes)
@@ -214,7 +224,9 @@ def tune(
         raise ParameterError(f"device must be a microbeam Device, got {type(device).__name__}.")
     space = space or default_space("paper" if design_modes == 1 else "nmode")
     model = HubBeamModel.from_device(device, ModelSpec(design_modes, theory))
-    problem = TuneProblem(model, Plant.from_model(model, n_modes), unc, space, obj)
+    plant_model = (Plant.from_model(model, n_modes) if plant is None or plant == ModelSpec(n_modes, theory)
+                   else Plant.from_device(device, plant))
+    problem = TuneProblem(model, plant_model, unc, space, obj)
     n_axis = (
         _positive_int("search_grid", search_grid, 2)
         if search_grid is not None

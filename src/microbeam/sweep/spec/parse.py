@@ -13,7 +13,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from microbeam.control.gains import DEFAULT_GAINS
+from microbeam.control.gains import DEFAULT_GAINS, load_gains_file
 from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import DEFAULT_OPTIONS, SolverOptions
 from microbeam.model.params import PARAMETER_NAMES, TABLE1, Device
@@ -42,7 +42,7 @@ _SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "horizon": ("t_end", "periods"),
     "solver": ("rtol", "atol", "settling_band", "coarse_points", "max_steps", "bound", "method",
                "steps_per_period", "device"),
-    "gains": GAIN_NAMES,
+    "gains": (*GAIN_NAMES, "file"),
     "device": ("target", *PARAMETER_NAMES),
     "initial": INITIAL_NAMES,
 }
@@ -75,10 +75,10 @@ def load_spec(path: str | Path) -> SweepSpec:
     from microbeam.model.scenario import read_text_file
 
     text = read_text_file(path, "Sweep spec", "check the SPEC path")
-    return spec_from_toml(text, source=str(path))
+    return spec_from_toml(text, source=str(path), base_dir=Path(path).parent)
 
 
-def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
+def spec_from_toml(text: str, *, source: str = "<string>", base_dir: str | Path | None = None) -> SweepSpec:
     """Parse a sweep spec from TOML text (see :func:`load_spec`).
 
     Parameters
@@ -87,6 +87,8 @@ def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
         The TOML text.
     source : str, optional
         Name used in error messages.
+    base_dir : str or Path, optional
+        Directory a relative ``[gains] file`` is read from (default the working directory).
 
     Returns
     -------
@@ -102,10 +104,11 @@ def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax.") from None
-    return spec_from_dict(data, source=source, text=text)
+    return spec_from_dict(data, source=source, text=text, base_dir=base_dir)
 
 
-def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = "") -> SweepSpec:
+def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = "",
+                   base_dir: str | Path | None = None) -> SweepSpec:
     """Build a :class:`SweepSpec` from parsed TOML tables.
 
     Parameters
@@ -116,6 +119,8 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = 
         Name used in error messages.
     text : str, optional
         Original text, stored beside the spec.
+    base_dir : str or Path, optional
+        Directory a relative ``[gains] file`` is read from (default the working directory).
 
     Returns
     -------
@@ -128,12 +133,12 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = 
         Unknown section or key, or invalid value (the message names key, value, rule and fix).
     """
     try:
-        return _parse(data, source, text)
+        return _parse(data, source, text, None if base_dir is None else Path(base_dir))
     except SpecError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
 
-def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
+def _parse(data: dict[str, Any], source: str, text: str, base_dir: Path | None) -> SweepSpec:
     if not isinstance(data, dict):
         fail(f"the spec must be a table of sections, got {type(data).__name__}.")
     unknown = [k for k in data if k not in _SECTIONS]
@@ -242,8 +247,9 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
 
     dims: list[Dimension] = []
     gn = tables["gains"]
+    defaults = _DEFAULT_GAINS if "file" not in gn else _gains_file(gn["file"], base_dir)
     for name in GAIN_NAMES:
-        raw = gn.get(name, _DEFAULT_GAINS[name])
+        raw = gn.get(name, defaults[name])
         dims.append(parse_dimension(f"gains.{name}", raw, design=design, check=gain_check(name)))
     dv = tables["device"]
     default_target = dv.get("target", "plant")
@@ -327,6 +333,22 @@ def _engine(so: dict[str, Any]) -> tuple[str, float | None, str]:
     if device == "gpu" and method == "rk4-fixed":
         fail('solver.device = "gpu" runs the adaptive methods only; use method = "dopri5" or "dop853".')
     return method, steps, device
+
+
+def _gains_file(raw: Any, base_dir: Path | None) -> dict[str, float]:
+    """The gains of ``[gains] file`` (a JSON file of normalised gains, as ``microbeam tune --gains-out``
+    writes: :func:`~microbeam.control.gains.load_gains_file`), by gain name; a relative path is read
+    from ``base_dir`` (the spec's directory). Keys of ``[gains]`` beside it override its values."""
+    if not isinstance(raw, str) or not raw:
+        fail(f'gains.file = {raw!r} must be the path of a JSON gains file, e.g. file = "gains.json".')
+    path = Path(raw)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    try:
+        g = load_gains_file(path)
+    except MicrobeamError as exc:
+        fail(f"gains.file = {raw!r}: {exc}")
+    return dict(zip(GAIN_NAMES, (*g.abar, g.epsbar, g.omegabar), strict=True))
 
 
 def _nominal(table: Any) -> Device:

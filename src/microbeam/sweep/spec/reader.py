@@ -32,6 +32,8 @@ except ``[horizon]``)::
     bound = 1e3                # divergence bound on max |y_i| (nondimensional state)
 
     [gains]                    # normalised gains (docs/gains.md); default DEFAULT_GAINS
+    # file = "g.json"          # or those of a gains file (tune --gains-out), relative to the spec;
+                               # the keys below override its values
     abar1 = 1.0
     abar2 = { values = [1.5, 1.9136, 2.2] }
     epsbar = { min = 0.5, max = 2.0, num = 4 }
