@@ -37,8 +37,7 @@ from microbeam.model.theories import basis_integrals, elastic_tensors
 
 __all__ = ["DEFAULT_SPEC", "HubBeamModel", "generalized_eigvalsh"]
 
-#: The paper's model: one mode, eq. (1) as written, eq. (2), the stretching cubic, clamped-free modes.
-DEFAULT_SPEC = ModelSpec()
+DEFAULT_SPEC = ModelSpec()  #: The paper's model: one mode, eqs. (1)-(2), the stretching cubic, clamped-free.
 
 
 def generalized_eigvalsh(k: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -77,8 +76,7 @@ class HubBeamModel(Batched):
     device : Device
         The device the model was derived from.
     spec : ModelSpec
-        Which model it is: modes N, theory, kinetics, nonlinearity and clamp
-        (:class:`~microbeam.model.spec.ModelSpec`; also read as :attr:`n_modes`, :attr:`theory`, ...).
+        Which model: modes N, theory, kinetics, nonlinearity, clamp (also :attr:`n_modes`, ...).
     mass_matrix : numpy.ndarray
         ``(..., N+1, N+1)`` mass matrix M of eq. (4) [kg, kg m, kg m^2]: constant for the
         ``paper`` kinetics, the value at zero deflection ``M(0)`` otherwise

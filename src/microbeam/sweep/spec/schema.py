@@ -3,7 +3,9 @@
 :class:`SweepSpec` is a parsed, validated spec: its canonical JSON and hash,
 its chunks and the inputs of any block of samples (grid or random design).
 :func:`spec_from_canonical` rebuilds it from its canonical form. Parsing the
-TOML lives in :mod:`microbeam.sweep.spec.parse`.
+TOML lives in :mod:`microbeam.sweep.spec.parse`. The module is a little longer than the package's
+~400-line rule: the dataclass, its canonical form and its inverse stay in one file, so a field (such
+as the plant's kinetics) is added in one place.
 """
 
 from __future__ import annotations
