@@ -46,6 +46,7 @@ from microbeam.io import atomic_path, to_jsonable
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.params import Device
 from microbeam.model.plant import Plant, as_plant
+from microbeam.model.spec import ModelSpec
 from microbeam.sweep.outputs import state_labels
 
 __all__ = ["MAT_UNITS", "SIGNAL_UNITS", "closed_loop_statespace", "digital_statespace", "feedback_gain",
@@ -320,7 +321,8 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
     if not isinstance(model, HubBeamModel):
         raise ParameterError(f"model must be a HubBeamModel, got {type(model).__name__}.")
     if controller is None:
-        design = model if model.n_modes == 1 else HubBeamModel.from_device(model.device, 1, model.theory)
+        design = (model if model.n_modes == 1 else
+                  HubBeamModel.from_device(model.device, ModelSpec(1, model.theory)))
         controller = design_controlled_lagrangian(design, gains)
     summary = model.summary()
     plant = Plant.from_model(model)
@@ -330,7 +332,7 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
         "frequencies_locked_rad_s": np.asarray(summary["frequencies_locked_rad_s"]),
         "frequencies_free_hub_rad_s": np.asarray(summary["frequencies_free_hub_rad_s"]),
         "units": {"M": mass_matrix_units(model.n_modes), **MAT_UNITS},
-        "n_modes": model.n_modes, "theory": model.theory,
+        "n_modes": model.n_modes, "theory": str(model.theory),
         "device": model.device.to_dict(), "device_units": Device.units(),
         "equations": "M q'' + [K q_f + C3(q_f,q_f,q_f); 0] = [0; tau], U = 1/2 q_f' K q_f + "
                      "sum Q_rstu q_r q_s q_t q_u, C3 = 4 Q (eq. 4 in N modes); x = (q, qdot)",

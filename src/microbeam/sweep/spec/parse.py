@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any
 
-from microbeam.control.gains import DEFAULT_GAINS
+from microbeam.control.gains import DEFAULT_GAINS, load_gains_file
 from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import DEFAULT_OPTIONS, SolverOptions
 from microbeam.model.params import PARAMETER_NAMES, TABLE1, Device
-from microbeam.model.theories import THEORIES
+from microbeam.model.spec import Clamp, Kinetics, ModelSpec, Nonlinearity, Theory
 from microbeam.sweep.spec.dimension import Dimension, check_target, delta_check, gain_check, parse_dimension
 from microbeam.sweep.spec.schema import (
     DEFAULT_SWEEP_METHOD,
@@ -37,17 +38,18 @@ _MAX_MODES = 20
 _SECTIONS = ("sweep", "plant", "nominal", "horizon", "solver", "gains", "device", "initial")
 _SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "sweep": ("design", "samples", "seed", "chunk_size"),
-    "plant": ("n_modes", "theory"),
+    "plant": ("modes", "n_modes", "theory", "kinetics", "nonlinearity", "clamp"),
     "horizon": ("t_end", "periods"),
     "solver": ("rtol", "atol", "settling_band", "coarse_points", "max_steps", "bound", "method",
                "steps_per_period", "device"),
-    "gains": GAIN_NAMES,
+    "gains": (*GAIN_NAMES, "file"),
     "device": ("target", *PARAMETER_NAMES),
     "initial": INITIAL_NAMES,
 }
 _DEFAULT_GAINS = dict(
     zip(GAIN_NAMES, (*DEFAULT_GAINS.abar, DEFAULT_GAINS.epsbar, DEFAULT_GAINS.omegabar), strict=True)
 )  # the defaults of a [gains] table
+_PLANT = ModelSpec()  # the defaults of a [plant] table
 _INITIAL_UNITS = {"q_f0": "m", "q_theta0": "rad"}
 _DEFAULT_INITIAL = {"q_f0": 1e-7, "q_theta0": 0.0}
 
@@ -73,10 +75,10 @@ def load_spec(path: str | Path) -> SweepSpec:
     from microbeam.model.scenario import read_text_file
 
     text = read_text_file(path, "Sweep spec", "check the SPEC path")
-    return spec_from_toml(text, source=str(path))
+    return spec_from_toml(text, source=str(path), base_dir=Path(path).parent)
 
 
-def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
+def spec_from_toml(text: str, *, source: str = "<string>", base_dir: str | Path | None = None) -> SweepSpec:
     """Parse a sweep spec from TOML text (see :func:`load_spec`).
 
     Parameters
@@ -85,6 +87,8 @@ def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
         The TOML text.
     source : str, optional
         Name used in error messages.
+    base_dir : str or Path, optional
+        Directory a relative ``[gains] file`` is read from (default the working directory).
 
     Returns
     -------
@@ -100,10 +104,11 @@ def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax.") from None
-    return spec_from_dict(data, source=source, text=text)
+    return spec_from_dict(data, source=source, text=text, base_dir=base_dir)
 
 
-def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = "") -> SweepSpec:
+def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = "",
+                   base_dir: str | Path | None = None) -> SweepSpec:
     """Build a :class:`SweepSpec` from parsed TOML tables.
 
     Parameters
@@ -114,6 +119,8 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = 
         Name used in error messages.
     text : str, optional
         Original text, stored beside the spec.
+    base_dir : str or Path, optional
+        Directory a relative ``[gains] file`` is read from (default the working directory).
 
     Returns
     -------
@@ -126,12 +133,12 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = 
         Unknown section or key, or invalid value (the message names key, value, rule and fix).
     """
     try:
-        return _parse(data, source, text)
+        return _parse(data, source, text, None if base_dir is None else Path(base_dir))
     except SpecError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
 
-def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
+def _parse(data: dict[str, Any], source: str, text: str, base_dir: Path | None) -> SweepSpec:
     if not isinstance(data, dict):
         fail(f"the spec must be a table of sections, got {type(data).__name__}.")
     unknown = [k for k in data if k not in _SECTIONS]
@@ -166,16 +173,26 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
     )
 
     pl = tables["plant"]
+    if "n_modes" in pl:
+        if "modes" in pl:
+            fail("plant.modes and plant.n_modes both give the number of modes; keep plant.modes.")
+        warnings.warn(f"{source}: plant.n_modes is the old name of plant.modes (the scenario's key); "
+                      f"write modes = {pl['n_modes']!r}.", DeprecationWarning, stacklevel=4)
+    key = "plant.n_modes" if "n_modes" in pl else "plant.modes"
     n_modes = read_integer(
-        "plant.n_modes",
-        pl.get("n_modes", 1),
+        key,
+        pl.get("n_modes", pl.get("modes", 1)),
         1,
         _MAX_MODES,
         "give the number of plant modes N (the controller uses mode 1)",
     )
-    theory = pl.get("theory", "paper")
-    if theory not in THEORIES:
-        fail(f"plant.theory = {theory!r} is unknown; valid theories are {', '.join(THEORIES)}.")
+    choices = {}
+    for name, kind in (("theory", Theory), ("kinetics", Kinetics), ("nonlinearity", Nonlinearity),
+                       ("clamp", Clamp)):
+        try:
+            choices[name] = kind.parse(pl.get(name, getattr(_PLANT, name)), f"plant.{name}")
+        except MicrobeamError as exc:
+            fail(str(exc))
 
     nominal = _nominal(data.get("nominal", {}))
 
@@ -230,8 +247,9 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
 
     dims: list[Dimension] = []
     gn = tables["gains"]
+    defaults = _DEFAULT_GAINS if "file" not in gn else _gains_file(gn["file"], base_dir)
     for name in GAIN_NAMES:
-        raw = gn.get(name, _DEFAULT_GAINS[name])
+        raw = gn.get(name, defaults[name])
         dims.append(parse_dimension(f"gains.{name}", raw, design=design, check=gain_check(name)))
     dv = tables["device"]
     default_target = dv.get("target", "plant")
@@ -277,7 +295,6 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
         seed=seed,
         chunk_size=chunk_size,
         n_modes=n_modes,
-        theory=theory,
         nominal=nominal,
         t_end=t_end,
         periods=periods,
@@ -290,6 +307,7 @@ def _parse(data: dict[str, Any], source: str, text: str) -> SweepSpec:
         dimensions=tuple(dims),
         method=method,
         steps_per_period=steps,
+        **choices,
         device=device,
         source=source,
         text=text,
@@ -315,6 +333,22 @@ def _engine(so: dict[str, Any]) -> tuple[str, float | None, str]:
     if device == "gpu" and method == "rk4-fixed":
         fail('solver.device = "gpu" runs the adaptive methods only; use method = "dopri5" or "dop853".')
     return method, steps, device
+
+
+def _gains_file(raw: Any, base_dir: Path | None) -> dict[str, float]:
+    """The gains of ``[gains] file`` (a JSON file of normalised gains, as ``microbeam tune --gains-out``
+    writes: :func:`~microbeam.control.gains.load_gains_file`), by gain name; a relative path is read
+    from ``base_dir`` (the spec's directory). Keys of ``[gains]`` beside it override its values."""
+    if not isinstance(raw, str) or not raw:
+        fail(f'gains.file = {raw!r} must be the path of a JSON gains file, e.g. file = "gains.json".')
+    path = Path(raw)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    try:
+        g = load_gains_file(path)
+    except MicrobeamError as exc:
+        fail(f"gains.file = {raw!r}: {exc}")
+    return dict(zip(GAIN_NAMES, (*g.abar, g.epsbar, g.omegabar), strict=True))
 
 
 def _nominal(table: Any) -> Device:
