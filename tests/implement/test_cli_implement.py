@@ -150,3 +150,21 @@ def test_a_diverging_run_exits_4(run, one_line_error):
 )
 def test_errors_are_one_line(cli_error, args, fragment):
     cli_error(args, 2, fragment)
+
+
+@pytest.mark.slow
+def test_full_kinetics_runs_the_hybrid_loop_on_that_plant(run_json):
+    """``implement --kinetics full --fs 2e6``: the command's hybrid run is the library's on that plant."""
+    from microbeam.cli.common import scenario_model
+    from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
+    from microbeam.implement import Implementation, simulate_hybrid
+    from microbeam.model.plant import Plant
+    from microbeam.simulate import initial_state
+
+    d = run_json("implement", "--kinetics", "full", "--fs", "2e6", "--t-end", "5e-4")
+    assert d["status"] == "success" and d["stable"] is True
+    plant = Plant.from_model(scenario_model(None, None, None, None, kinetics="full"))
+    assert plant.model.kinetics == "full"
+    ctrl = design_controlled_lagrangian(scenario_model(None, 1, None, None), DEFAULT_GAINS)
+    res = simulate_hybrid(plant, ctrl, Implementation(2e6), initial_state(plant, q_f=1e-7), 5e-4)
+    assert d["tau_peak_N_m"] == pytest.approx(res.to_dict()["tau_peak_N_m"], rel=1e-12, abs=0)

@@ -116,11 +116,33 @@ def test_bad_input_is_refused(model, ctrl, state_2mhz):
         simulate_hybrid(model, ctrl, kal, x0, 1e-3, estimate0=np.zeros(2))
 
 
-def test_hybrid_refuses_a_configuration_dependent_mass(ctrl):
-    from microbeam.implement.hybrid import hybrid_setup
+@pytest.mark.slow
+def test_full_kinetics_tends_to_the_continuous_simulation_on_the_same_plant(ctrl):
+    """The configuration-dependent mass matrix (kinetics 'full'): the hybrid run tends to simulate().
+
+    The hub slews by 0.3 rad, so the centrifugal and foreshortening terms act: the error is
+    first order in T, and the hybrid runs of the two kinetics differ as the continuous runs do
+    (the sampling error is nearly the same in both and cancels in the difference).
+    """
     from microbeam.model.plant import Plant
 
-    plant = Plant.from_device(n_modes=1, kinetics="full", nonlinearity="inextensible")
-    with pytest.raises(ParameterError, match=r"hybrid simulation integrates the constant mass matrix.*"
-                                             "kinetics 'paper'"):
-        hybrid_setup(plant, ctrl, Implementation(rate_hz=2e6))
+    t_end = 1e-3
+    refs, runs = {}, {}
+    for kin in ("paper", "full"):
+        plant = Plant.from_device(n_modes=1, kinetics=kin, nonlinearity="inextensible")
+        x0 = initial_state(plant, q_f=1e-6, q_theta=0.3)
+        refs[kin] = simulate(plant, ctrl, x0, t_end, n_save=201, rtol=1e-11, atol=1e-13)
+        for fs in (1e7, 2e7) if kin == "full" else (2e7,):
+            ds = simulate_hybrid(plant, ctrl, Implementation(fs), x0, t_end).dataset
+            assert ds.attrs["status"] == "success"
+            stride = round(t_end * fs) // 200
+            runs[kin, fs] = ds.q_f.values[::stride, 0], ds.q_theta.values[::stride]
+    ref = refs["full"]
+    scale = np.abs(ref.q_f.values).max()
+    err = {fs: np.abs(runs["full", fs][0] - ref.q_f.values[:, 0]).max() / scale for fs in (1e7, 2e7)}
+    assert err[2e7] < 2e-2 and err[1e7] / err[2e7] == pytest.approx(2.0, rel=0.05, abs=0)
+    assert np.abs(runs["full", 2e7][1] - ref.q_theta.values).max() < 2e-3 * 0.3
+    kinetics_gap = refs["paper"].q_f.values[:, 0] - ref.q_f.values[:, 0]
+    hybrid_gap = runs["paper", 2e7][0] - runs["full", 2e7][0]
+    assert np.abs(kinetics_gap).max() > 5e-5 * scale  # the kinetics matter in this run
+    assert np.abs(hybrid_gap - kinetics_gap).max() < 0.05 * np.abs(kinetics_gap).max()

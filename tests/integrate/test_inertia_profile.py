@@ -10,7 +10,7 @@ import pytest
 from microbeam.errors import ParameterError
 from microbeam.integrate import HubProfile, PolySystem, integrate_batch, integrate_rk, run_method
 from microbeam.integrate.options import SolverOptions
-from microbeam.integrate.rhs import rhs, rhs_full_np
+from microbeam.integrate.rhs import rhs_full_np
 from microbeam.integrate.scalar import state_derivatives
 
 
@@ -63,21 +63,10 @@ def test_constant_mass_limit_is_todays_rhs(N) -> None:
     b, tb = state_derivatives(plain, np.zeros(5), Y)
     np.testing.assert_array_equal(a, b)  # the mass fields with alpha = beta = 0 change nothing
     np.testing.assert_array_equal(ta, tb)
-    out = np.empty(2 * (N + 1))
-    for k in range(5):
-        tau = rhs(Y[k], out, *plain.params())
-        if N == 1:  # one permutation per monomial: today's dense loop to the bit
-            C = np.zeros((2,) * 4)
-            C[0, 0, 0, 0], C[1, 0, 0, 0] = 0.7, 0.2
-            one = PolySystem(**{**{f: getattr(plain, f) for f in ("Minv", "K", "b", "kq", "kv", "qref", "cm",
-                                                                   "kc", "tau0")}, "C": C})
-            d, td = state_derivatives(one, np.zeros(1), Y[k : k + 1])
-            tau1 = rhs(Y[k], out, *one.params())
-            np.testing.assert_array_equal(d[0], out)
-            assert td[0] == tau1
-        else:
-            np.testing.assert_allclose(b[k], out, rtol=1e-13, atol=1e-13)
-            assert tb[k] == pytest.approx(tau, rel=1e-14)
+    for k in range(5):  # the numpy reference of the constant-mass right-hand side
+        ref, tau = rhs_full_np(0.0, Y[k], plain)
+        np.testing.assert_allclose(b[k], ref, rtol=1e-13, atol=1e-13)
+        assert tb[k] == pytest.approx(tau, rel=1e-14)
 
 
 def test_profiles_are_consistent() -> None:

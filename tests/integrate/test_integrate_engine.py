@@ -13,7 +13,8 @@ from scipy.integrate._ivp.common import select_initial_step
 from microbeam.errors import IntegrationError, ParameterError
 from microbeam.integrate import DEFAULT_OPTIONS, EngineResult, PolySystem, Status, integrate_dopri5
 from microbeam.integrate import tableau as tab
-from microbeam.integrate.rhs import rhs, torque, torque_np
+from microbeam.integrate.rhs import torque_np
+from microbeam.integrate.scalar import state_derivatives
 
 
 def random_spd_inverse(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -114,14 +115,12 @@ def test_compiled_rhs_and_torque_match_numpy() -> None:
         tau0=-0.2,
     )
     Y = rng.normal(size=(20, 2 * n))
-    out = np.empty(2 * n)
     taus = torque_np(Y, sys)
     assert taus.shape == (20,)
-    for y, tau_ref in zip(Y, taus, strict=True):
-        tau = rhs(y, out, *sys.params())
-        np.testing.assert_allclose(out, sys.rhs_np(0.0, y), rtol=1e-13, atol=1e-13)
-        assert tau == pytest.approx(tau_ref, rel=1e-13, abs=1e-13)
-        assert torque(y, *sys.params()) == pytest.approx(tau_ref, rel=1e-13, abs=1e-13)
+    ydot, tau = state_derivatives(sys, np.zeros(20), Y)  # the right-hand side every kernel compiles
+    for k, (y, tau_ref) in enumerate(zip(Y, taus, strict=True)):
+        np.testing.assert_allclose(ydot[k], sys.rhs_np(0.0, y), rtol=1e-13, atol=1e-13)
+        assert tau[k] == pytest.approx(tau_ref, rel=1e-13, abs=1e-13)
     assert torque_np(Y[0], sys.params()) == pytest.approx(taus[0], rel=1e-14)
     with pytest.raises(ParameterError, match=r"states of length 2n = 6"):
         torque_np(np.zeros((4, 5)), sys)

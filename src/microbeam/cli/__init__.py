@@ -4,7 +4,8 @@ Every command lives in a module of this package, one per command group, and is
 registered here explicitly: :mod:`~microbeam.cli.model_cmd` (``model``, ``design``),
 :mod:`~microbeam.cli.simulate_cmd` (``simulate``, ``reproduce``),
 :mod:`~microbeam.cli.spinup_cmd` (``spinup``),
-:mod:`~microbeam.cli.robustness_cmd` (``robustness``, ``montecarlo``, ``spillover``, ``map``)
+:mod:`~microbeam.cli.robustness_cmd` (``robustness``, ``montecarlo``, ``spillover``, ``map``),
+:mod:`~microbeam.cli.warmup_cmd` (``warm-up``, the engines' cache)
 and :mod:`~microbeam.cli.sweep_cmd` (``sweep``); :mod:`~microbeam.cli.common` holds the
 shared options and helpers.
 
@@ -34,6 +35,7 @@ from microbeam.cli.simulate_cmd import reproduce_cmd, simulate_cmd
 from microbeam.cli.spinup_cmd import spinup_cmd
 from microbeam.cli.sweep_cmd import sweep_cmd
 from microbeam.cli.tune_cmd import tune_cmd
+from microbeam.cli.warmup_cmd import warmup_cmd
 from microbeam.errors import GainConditionError, MicrobeamError
 
 try:  # typer >= 0.20 vendors click as typer._click; older releases use click itself
@@ -57,6 +59,7 @@ COMMANDS = {
     "sweep": sweep_cmd,
     "tune": tune_cmd,
     "implement": implement_cmd,
+    "warm-up": warmup_cmd,
 }
 
 app = typer.Typer(

@@ -26,6 +26,7 @@ from microbeam.cli.common import (
     FigureOpt,
     GainsFileOpt,
     JsonOpt,
+    KineticsOpt,
     ModesOpt,
     OmegaOpt,
     SiOpt,
@@ -152,6 +153,7 @@ def implement_cmd(
     t_end: Annotated[float, typer.Option("--t-end", help="Horizon of the hybrid run [s].")] = 3e-3,
     q_f0: Annotated[float, typer.Option("--q-f0", help="Initial first-mode deflection [m].")] = 1e-7,
     modes: ModesOpt = None,
+    kinetics: KineticsOpt = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the noise (>= 0).")] = 0,
     monte_carlo: Annotated[
         int, typer.Option("--monte-carlo", help="Chains of a Monte Carlo check of the noise RMS (0: none).")
@@ -204,7 +206,7 @@ def implement_cmd(
     output_file(out, "--out", NETCDF_SUFFIXES)  # the output-path policy of every command (microbeam.io)
     output_figure(plot)
     design = scenario_model(config, 1, None, None)
-    plant = Plant.from_model(scenario_model(config, modes, None, None))
+    plant = Plant.from_model(scenario_model(config, modes, None, None, kinetics=kinetics))
     ctrl = design_controlled_lagrangian(design, gains_from_cli(design, a, eps, omega, si, gains_file))
     spec = NoiseSpec.parse(noise) if noise is not None else None
     common = {"sensors": sensors, "observer": observer.value, "noise": spec, "tau_max": tau_max, "seed": seed}

@@ -1,7 +1,9 @@
 """Hybrid nonlinear simulation: the continuous plant of eq. (4) under a sampled, delayed, saturated law.
 
-Between samples the nonlinear plant (its own device, modes and theory) is integrated with a
-fixed number of classic Runge-Kutta 4 steps of the compiled right-hand side; at the samples the
+Between samples the nonlinear plant (its own device, modes, theory and kinetics, the
+configuration-dependent mass matrix of the ``full`` kinetics included) is integrated with a
+fixed number of classic Runge-Kutta 4 steps (the tableau :data:`~microbeam.integrate.rk_methods.RK4`)
+of the right-hand side every engine compiles; at the samples the
 controller reads its sensors (noise, ADC quantisation), estimates the state (observer) or reads
 it exactly, evaluates the law of eq. (15) including its cubic term, saturates and quantises the
 torque and holds it after the computation delay. The inner loop is one compiled function
@@ -14,7 +16,7 @@ like a delay ``T/2``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -22,10 +24,14 @@ from microbeam.closed_loop import Controller
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.implement.implementation import Implementation, check_count
-from microbeam.implement.kernel import hybrid_kernel
+from microbeam.implement.kernel import HybridParams, hybrid_kernel
 from microbeam.implement.loop import DigitalLoop, digital_loop
 from microbeam.implement.trajectory import HybridResult, hybrid_dataset
 from microbeam.integrate import DEFAULT_OPTIONS, Status
+from microbeam.integrate.rk_codegen import FIXED_MARKERS
+from microbeam.integrate.rk_methods import RK4
+from microbeam.integrate.scalar import single_pack, variant
+from microbeam.integrate.system_pack import KernelSystem
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 
@@ -51,8 +57,12 @@ class HybridSetup:
         The controller.
     substeps : int
         RK4 steps per period.
-    args : tuple
-        Kernel arguments after the initial states (module :mod:`~microbeam.implement.kernel`).
+    plant_packed : KernelSystem
+        The plant's equations of motion (eq. 4, its kinetics) with zero feedback, packed.
+    law_packed : KernelSystem
+        The law's closed loop, packed (the law of eq. 15 is its feedback row).
+    params : HybridParams
+        The other kernel inputs (module :mod:`~microbeam.implement.kernel`).
     law_torque_unit : float
         Torque unit of the law [N m].
     """
@@ -61,7 +71,9 @@ class HybridSetup:
     plant: Plant
     controller: Controller
     substeps: int
-    args: tuple
+    plant_packed: KernelSystem
+    law_packed: KernelSystem
+    params: HybridParams
     law_torque_unit: float
 
     @property
@@ -101,12 +113,15 @@ class HybridSetup:
         ucmd, usent = np.full(n_samples, np.nan), np.full(n_samples, np.nan)
         yms = np.full((n_samples, ny), np.nan)
         status, n_done = hybrid_kernel(
+            FIXED_MARKERS[RK4.name],
+            variant(self.loop.plant.plant_system),
             np.asarray(x0, dtype=float),
             xh0,
-            *self.args[:-1],
+            self.plant_packed,
+            self.law_packed,
+            self.params,
             ev,
             eu,
-            self.args[-1],
             ys,
             xhs,
             ucmd,
@@ -162,14 +177,15 @@ def hybrid_setup(
     n1 = max(1, round(theta * substeps)) if theta > 0 else 0
     n2 = max(1, substeps - n1)
     sysp = pl.plant_system
-    if getattr(sysp, "variable_mass", False) or getattr(sysp, "profile", None) is not None:
+    if sysp.profile is not None:
         raise ParameterError(
-            "the hybrid simulation integrates the constant mass matrix of eq. (4); this plant "
-            "has a configuration-dependent mass or a prescribed hub motion: run it on a plant with "
-            "kinetics 'paper' (the linear analyses, minimum rate, noise and maps, accept every "
-            "kinetics: about rest they coincide)."
+            "the hybrid simulation closes the loop through the hub torque; this plant prescribes the "
+            "hub motion: run it without a hub profile."
         )
-    cubic = np.zeros_like(sysp.C) if linear else np.asarray(sysp.C)
+    zero = np.zeros(sysp.n)
+    open_plant = replace(sysp, qref=zero, cm=zero, kc=0.0, tau0=0.0)
+    if linear:
+        open_plant = replace(open_plant, C=np.zeros_like(np.asarray(sysp.C)))
     if loop.observer is None:
         law_loop, tq = pl, pl.torque_unit
         obs = (np.zeros((1, 1)), np.zeros(1), np.zeros(1), np.zeros((1, 0)), np.zeros((0, 1)))
@@ -183,12 +199,12 @@ def hybrid_setup(
             np.ascontiguousarray(o.gain),
             np.ascontiguousarray(o.c),
         )
-    law = tuple(law_loop.law_system.params())
+    law_sys = law_loop.law_system
     law_cubic = np.ascontiguousarray(
-        np.asarray(law_loop.plant_system.C)[-1] - np.asarray(law_loop.law_system.C)[-1]
+        np.asarray(law_loop.plant_system.C)[-1] - np.asarray(law_sys.C)[-1]
     )
     if linear:
-        law, law_cubic = (*law[:8], 0.0, law[9]), np.zeros_like(law_cubic)
+        law_sys, law_cubic = replace(law_sys, kc=0.0), np.zeros_like(law_cubic)
     noise = impl.noise
     names = impl.reads
     if noise is None:
@@ -204,34 +220,37 @@ def hybrid_setup(
         dq_u = noise.dac_step(impl.tau_max) / tq
         lim_u = noise.dac_range(impl.tau_max) / tq if noise.dac_bits is not None else math.inf
     tau_max = math.inf if impl.tau_max is None else impl.tau_max / tq
-    args = (
-        theta * period / max(n1, 1),
-        n1,
-        (1.0 - theta) * period / n2,
-        n2,
-        np.asarray(sysp.Minv),
-        np.asarray(sysp.K),
-        cubic,
-        np.asarray(sysp.b),
-        loop.observer is not None,
-        law,
-        law_cubic,
-        tq / pl.torque_unit,
-        np.ascontiguousarray(loop.c_plant),
-        sig_v.astype(float),
-        dq_v.astype(float),
-        lim_v.astype(float),
-        *obs,
-        d,
-        theta > 0,
-        tau_max,
-        dq_u,
-        lim_u,
-        sig_u,
-        bound,
+    phi, g0, g1, gain, cd = obs
+    params = HybridParams(
+        n_stages=RK4.n_stages,
+        h1=float(theta * period / max(n1, 1)),
+        n1=int(n1),
+        h2=float((1.0 - theta) * period / n2),
+        n2=int(n2),
+        observe=loop.observer is not None,
+        u_to_plant=float(tq / pl.torque_unit),
+        law_cubic=law_cubic,
+        cy=np.ascontiguousarray(loop.c_plant, dtype=float),
+        sig_v=sig_v.astype(float),
+        dq_v=dq_v.astype(float),
+        lim_v=lim_v.astype(float),
+        phi=phi,
+        g0=g0,
+        g1=g1,
+        gain=gain,
+        cd=cd,
+        d=int(d),
+        frac=bool(theta > 0),
+        tau_max=float(tau_max),
+        dq_u=float(dq_u),
+        lim_u=float(lim_u),
+        sig_u=float(sig_u),
+        bound=bound,
     )
     return HybridSetup(
-        loop=loop, plant=p, controller=controller, substeps=int(substeps), args=args, law_torque_unit=tq
+        loop=loop, plant=p, controller=controller, substeps=int(substeps),
+        plant_packed=single_pack(open_plant), law_packed=single_pack(law_sys), params=params,
+        law_torque_unit=tq,
     )
 
 

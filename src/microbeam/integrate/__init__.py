@@ -13,6 +13,7 @@
 """
 
 from microbeam.integrate.batched import BatchSummary, integrate_batch
+from microbeam.integrate.compile_notice import install as _install_compile_notice
 from microbeam.integrate.methods import METHODS, run_method
 from microbeam.integrate.options import DEFAULT_OPTIONS, METHOD_NAMES, SolverOptions
 from microbeam.integrate.profile import HubProfile
@@ -48,3 +49,5 @@ __all__ = [
     "run_method",
     "state_derivatives",
 ]
+
+_install_compile_notice()

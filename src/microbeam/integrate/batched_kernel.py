@@ -31,7 +31,7 @@ from microbeam.integrate.lanes_rhs import TWO_ROWS, lane_pack, load_two, rhs_lan
 from microbeam.integrate.scalar_kernel import auto_initial_step
 from microbeam.integrate.stepsize import accept_factor, reject_factor
 
-__all__ = ["batch_task"]
+__all__ = ["batch_task", "stage_inputs"]
 
 RUNNING = -3  # microbeam.integrate.status.RUNNING
 FREE = -4  # a slot without a trajectory
@@ -63,7 +63,7 @@ def _load_column(dst, l, src, g, cols):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_inputs(A, s, KS, Y, HS, INP):  # pragma: no cover - compiled
+def stage_inputs(A, s, KS, Y, HS, INP):  # pragma: no cover - compiled
     """``INP = Y + HS * sum_{j<s} A[s, j] KS[j]`` over all lanes (zero coefficients skipped)."""
     m, L = Y.shape
     for i in range(m):
@@ -253,7 +253,7 @@ def batch_task(v, lo, hi, L, y0, t_end, band, t_coarse, scal, ctrl, tab, P2, O):
         # ---- stages 1 .. ns (the last one is the FSAL stage at y_new)
         for s in range(1, ns + 1):
             inp = Ynew if s == ns else Ytmp
-            _stage_inputs(A, s, KS, Y, HS, inp)
+            stage_inputs(A, s, KS, Y, HS, inp)
             for l in range(L):
                 TS[l] = T[l] + Cn[s] * HS[l]
             rhs_lanes(v, TS, inp, KS[s], LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w)
@@ -302,7 +302,7 @@ def batch_task(v, lo, hi, L, y0, t_end, band, t_coarse, scal, ctrl, tab, P2, O):
             any_need = any_need or NEED[l]
         if any_need:  # the extra stages of the continuous extension (DOP853), all lanes at once
             for s in range(ns + 1, nd):
-                _stage_inputs(A, s, KS, Y, HS, Ytmp)
+                stage_inputs(A, s, KS, Y, HS, Ytmp)
                 for l in range(L):
                     TS[l] = T[l] + Cn[s] * HS[l]
                 rhs_lanes(v, TS, Ytmp, KS[s], LD, P2, G, NEED, TAU, F, PR, W, yl, ol, w)

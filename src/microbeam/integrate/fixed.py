@@ -1,6 +1,8 @@
 """Lane-batched fixed-step Runge–Kutta 4: :func:`integrate_fixed` (for sweeps that ask for it).
 
-Every lane takes ``ceil(t_end / h)`` equal classic RK4 steps with ``h = 2 pi / (k omega_max)``:
+Every lane takes ``ceil(t_end / h)`` equal classic RK4 steps (the tableau
+:data:`~microbeam.integrate.rk_methods.RK4`, its stages through the stage loop of the batched
+engine) with ``h = 2 pi / (k omega_max)``:
 ``k`` steps per period of the fastest mode of the lane's linear part (``omega_max`` = the
 largest ``|lambda|`` of the state matrix of ``K``, ``b kq`` and ``b kv``, at least 1).
 No error control: the error is set by ``k`` (4th order: it falls by 16 when ``k`` doubles)
@@ -21,9 +23,11 @@ from numpy.typing import ArrayLike
 
 from microbeam.errors import ParameterError
 from microbeam.integrate.batched import BatchOutputs, BatchSummary, check_lane_inputs, kernel_form, run_tasks
+from microbeam.integrate.batched_kernel import stage_inputs
 from microbeam.integrate.kernel_rhs import marker_bits, scratch_size
 from microbeam.integrate.lanes_rhs import TWO_ROWS, load_two, rhs_lanes
 from microbeam.integrate.options import SolverOptions
+from microbeam.integrate.rk_methods import RK4
 from microbeam.integrate.system import PolySystem
 
 __all__ = ["fastest_frequency", "integrate_fixed"]
@@ -61,8 +65,9 @@ def _column(dst, l, src, g):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def fixed_task(v, lo, hi, H, NS, y0, band, bound, P2, O):  # pragma: no cover - compiled
-    """RK4 over trajectories ``lo .. hi - 1`` (all lanes at once), ``NS`` steps of ``H`` each."""
+def fixed_task(v, A, Cn, lo, hi, H, NS, y0, band, bound, P2, O):  # pragma: no cover - compiled
+    """The tableau ``A``, ``Cn`` (:class:`~microbeam.integrate.rk_methods.FixedRK`) over trajectories
+    ``lo .. hi - 1`` (all lanes at once), ``NS`` steps of ``H`` each."""
     L = hi - lo
     m = y0.shape[1]
     n = m // 2
@@ -92,10 +97,8 @@ def fixed_task(v, lo, hi, H, NS, y0, band, bound, P2, O):  # pragma: no cover - 
     LD = (Mi, Kl, nzk, lin, cv, cshared, P2[5], P2[6], nzc, LP)
     Y = np.empty((m, L))
     Yt = np.empty((m, L))
-    K1 = np.empty((m, L))
-    K2 = np.empty((m, L))
-    K3 = np.empty((m, L))
-    K4 = np.empty((m, L))
+    ns = A.shape[0] - 1
+    KS = np.empty((ns, m, L))
     TAU = np.empty(L)
     F = np.empty((n, L))
     PR = np.empty((P2[6].shape[0] // 2, L))
@@ -126,36 +129,28 @@ def fixed_task(v, lo, hi, H, NS, y0, band, bound, P2, O):  # pragma: no cover - 
     for l in range(L):
         nmax = max(nmax, NS[lo + l])
     for step in range(nmax):
-        rhs_lanes(v, T, Y, K1, LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w)
-        for l in range(L):
-            if step == 0:
-                o_taup[lo + l] = abs(TAU[l])
+        for s in range(ns):  # the stages of the tableau (row ns: the update)
+            inp = Y
+            if s > 0:
+                stage_inputs(A, s, KS, Y, HL, Yt)
+                inp = Yt
+            for l in range(L):
+                TS[l] = T[l] + Cn[s] * HL[l]
+            rhs_lanes(v, TS, inp, KS[s], LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w)
+            if step == 0 and s == 0:
+                for l in range(L):
+                    o_taup[lo + l] = abs(TAU[l])
+        stage_inputs(A, ns, KS, Y, HL, Yt)
         for i in range(m):
             for l in range(L):
-                Yt[i, l] = Y[i, l] + 0.5 * HL[l] * K1[i, l]
-        for l in range(L):
-            TS[l] = T[l] + 0.5 * HL[l]
-        rhs_lanes(v, TS, Yt, K2, LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w)
-        for i in range(m):
-            for l in range(L):
-                Yt[i, l] = Y[i, l] + 0.5 * HL[l] * K2[i, l]
-        rhs_lanes(v, TS, Yt, K3, LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w)
-        for i in range(m):
-            for l in range(L):
-                Yt[i, l] = Y[i, l] + HL[l] * K3[i, l]
-        for l in range(L):
-            TS[l] = T[l] + HL[l]
-        rhs_lanes(v, TS, Yt, K4, LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w)
-        for i in range(m):
-            for l in range(L):
-                Y[i, l] += HL[l] / 6.0 * (K1[i, l] + 2.0 * K2[i, l] + 2.0 * K3[i, l] + K4[i, l])
+                Y[i, l] = Yt[i, l]
         for l in range(L):
             g = lo + l
             if not RUN[l]:
                 continue
             T[l] = (step + 1) * HL[l]
             o_nacc[g] += 1
-            o_nfev[g] += 4
+            o_nfev[g] += ns
             ymax = 0.0
             finite = True
             tipv = 0.0
@@ -242,6 +237,6 @@ def integrate_fixed(
     h = t_end_arr / n_steps
     packed = systems.packed
     out = BatchOutputs.empty(batch, m)
-    run_tasks(lambda lo, hi: fixed_task(form, lo, hi, h, n_steps, y0_arr, band_arr, opts.bound, packed,
-                                        out.arrays()), batch, int(chunk))
+    run_tasks(lambda lo, hi: fixed_task(form, RK4.A, RK4.C, lo, hi, h, n_steps, y0_arr, band_arr, opts.bound,
+                                        packed, out.arrays()), batch, int(chunk))
     return out.summary(t_end_arr, None, None, opts)

@@ -1,13 +1,11 @@
 """The vector field as the compiled kernels evaluate it: one state, a packed system (nondimensional).
 
-The functions here are ``numba.extending.register_jitable`` (inlined into their callers at
-numba's IR level: a call with a tuple of arrays costs more than a small right-hand side): they
-compile into whichever kernel calls them -- the scalar kernel, the lane-batched kernel (for lanes it does not
-vectorise) and the CUDA kernel (:mod:`microbeam.integrate.gpu`) -- so the three engines
-share one definition of the physics. They allocate nothing (scratch comes in ``w``).
-
-A system is packed by :func:`microbeam.integrate.system_pack.pack_rows` into the tuple
-``P = (ints, Minv, K, lin, cmat, monos, pairs, inert, prof)``:
+These ``register_jitable`` functions compile into every kernel that calls them (scalar,
+lane-batched, hybrid, CUDA), so the engines share one definition of the physics; the one-mode
+form is inlined in the stage loops, the others are called (:func:`_inline_unrolled`). They
+allocate nothing (scratch comes in ``w``). A system is packed by
+:func:`~microbeam.integrate.system_pack.pack_rows` into ``P = (ints, Minv, K, lin, cmat, monos,
+pairs, inert, prof)`` (:class:`~microbeam.integrate.system_pack.KernelSystem`):
 
 * ``ints`` = ``(n, nmono, npair, mass, profile_kind)``; ``Minv``, ``K`` flattened ``(n*n,)``;
 * ``lin`` = ``[b, kq, kv, qref, cm, tip]`` (``6n``) then ``kc, tau0``;
@@ -21,9 +19,9 @@ A system is packed by :func:`microbeam.integrate.system_pack.pack_rows` into the
 * ``inert`` = ``[M0, mb, J0, Kc, Ct, Et, Z, alpha, beta]`` flattened (N = n - 1 modes) and
   ``prof`` the parameters of a prescribed hub motion (:func:`hub_motion`).
 
-Constant mass (``mass == 0``, no profile): ``v' = Minv (b tau - K q - cubic(q))`` with the
-arithmetic of :func:`microbeam.integrate.rhs.rhs` term by term (for a tensor with one
-permutation per monomial, e.g. one mode, the result is the same to the bit). For one mode
+Constant mass (``mass == 0``, no profile): ``v' = Minv (b tau - K q - cubic(q))``, the cubic
+over its monomials (the same to the bit as the dense loop over ``C`` for a tensor with one
+permutation per monomial, e.g. one mode). For one mode
 (``n = 2``) :func:`rhs_two_point` is the same arithmetic unrolled, with the state in
 registers (the ``"two"`` variant of :data:`VARIANTS`; a test checks it equals the general
 form to the bit). Otherwise the configuration-dependent mass matrix and the inertial forces of
@@ -363,9 +361,8 @@ def _marker_bits_typed(marker):  # pragma: no cover - compiled
 def rhs_v(marker, t, y, out, P, w):
     """:func:`rhs_two`, :func:`rhs_const` or :func:`rhs_eval`, chosen by the *type* of ``marker``.
 
-    The kernels take a variant marker (:data:`VARIANTS`) so that each variant is compiled
-    (and cached) only when it is used: an 8-bit integer selects the unrolled one-mode
-    right-hand side, a 16-bit one the constant-mass right-hand side, a 64-bit integer the
+    Each variant (:data:`VARIANTS`) is compiled and cached only when used: an 8-bit integer
+    selects the unrolled one-mode form, a 16-bit one the constant-mass form, a 64-bit one the
     general one. Called from Python (the CUDA simulator), it decides by the marker's dtype.
     """
     bits = marker_bits(marker)
@@ -373,8 +370,7 @@ def rhs_v(marker, t, y, out, P, w):
         return rhs_two(y, out, P)
     if bits == 16:
         return rhs_const(y, out, P, w)
-    return rhs_eval(t, y, out, P, w)
-    # compiled: inlined where it is called (the hot stage loops); rhs_v_cold for the other calls
+    return rhs_eval(t, y, out, P, w)  # compiled: see _inline_unrolled; rhs_v_cold is never inlined
 
 
 def rhs_v_cold(marker, t, y, out, P, w):
@@ -391,10 +387,14 @@ def _rhs_v_impl(marker, t, y, out, P, w):  # pragma: no cover - compiled
     return lambda marker, t, y, out, P, w: rhs_eval(t, y, out, P, w)
 
 
-overload(rhs_v, inline="always")(_rhs_v_impl)
+def _inline_unrolled(expr, caller_info, callee_info) -> bool:  # pragma: no cover - compile time
+    """Cost model of :func:`rhs_v`: inline the one-mode form, call the others (one copy, not per stage)."""
+    marker = caller_info.typemap[expr.args[0].name]
+    return isinstance(marker, types.Integer) and marker.bitwidth == 8
+
+
+overload(rhs_v, inline=_inline_unrolled)(_rhs_v_impl)
 overload(rhs_v_cold)(_rhs_v_impl)
-
-
 #: Variant markers of the kernels: the unrolled one-mode form, the constant-mass form and the
 #: general form (configuration-dependent mass, prescribed hub motion), by name.
 VARIANTS = {"two": np.int8(1), "lanes": np.int16(0), "any": np.int64(2)}

@@ -9,94 +9,20 @@ nondimensional time ``s``::
     cubic(q)_r = sum_{s,t,u} C[r, s, t, u] q_s q_t q_u
     tau = kq @ (q - qref) + kv @ v + kc * (cm @ q)**3 + tau0
 
-:func:`rhs` and :func:`torque` are the compiled single-state functions the scalar engine
-calls (arguments in the order of :meth:`~microbeam.integrate.system.PolySystem.params`);
-:func:`rhs_np` and :func:`torque_np` are vectorised numpy versions that serve as independent
-references and as the right-hand side of the scipy methods. All quantities are
-nondimensional.
+These are the numpy references (vectorised, written from the equations): the independent
+check of the one compiled right-hand side every kernel calls
+(:func:`microbeam.integrate.kernel_rhs.rhs_v`) and the right-hand side of the scipy methods.
+All quantities are nondimensional.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
 from microbeam.errors import ParameterError
 
-__all__ = ["rhs", "rhs_full_np", "rhs_np", "torque", "torque_np"]
-
-
-@njit(cache=True, error_model="numpy", fastmath=False)
-def torque(y, Minv, K, C, b, kq, kv, qref, cm, kc, tau0):  # pragma: no cover - compiled
-    """Control torque of one state (compiled).
-
-    Parameters
-    ----------
-    y : ndarray, shape (2n,)
-        State ``[q, v]`` (nondimensional).
-    Minv, K, C, b, kq, kv, qref, cm, kc, tau0
-        System parameters, see :class:`PolySystem`. ``Minv``, ``K`` and ``C`` are unused
-        but accepted so that every compiled function takes ``*PolySystem.params()``.
-
-    Returns
-    -------
-    float
-        ``tau = kq @ (q - qref) + kv @ v + kc * (cm @ q)**3 + tau0`` (nondimensional torque).
-    """
-    n = b.shape[0]
-    tau = tau0
-    for i in range(n):
-        tau += kq[i] * (y[i] - qref[i]) + kv[i] * y[n + i]
-    s = 0.0
-    for i in range(n):
-        s += cm[i] * y[i]
-    tau += kc * (s * s * s)
-    return tau
-
-
-@njit(cache=True, error_model="numpy", fastmath=False)
-def rhs(y, out, Minv, K, C, b, kq, kv, qref, cm, kc, tau0):  # pragma: no cover - compiled
-    """Right-hand side ``y' = f(y)`` of the closed loop (compiled, allocation free).
-
-    Terms of the cubic tensor that are exactly zero are skipped (the tensor is usually
-    sparse); for finite states this does not change the result.
-
-    Parameters
-    ----------
-    y : ndarray, shape (2n,)
-        State ``[q, v]`` (nondimensional).
-    out : ndarray, shape (2n,)
-        Written with ``y'`` (derivative with respect to nondimensional time). Must not
-        alias ``y``.
-    Minv, K, C, b, kq, kv, qref, cm, kc, tau0
-        System parameters in the order of :meth:`PolySystem.params`.
-
-    Returns
-    -------
-    float
-        The torque ``tau`` at ``y`` (a by-product of the evaluation).
-    """
-    n = b.shape[0]
-    tau = torque(y, Minv, K, C, b, kq, kv, qref, cm, kc, tau0)
-    for i in range(n):
-        out[i] = y[n + i]
-        out[n + i] = 0.0
-    for j in range(n):
-        f = b[j] * tau
-        for k in range(n):
-            f -= K[j, k] * y[k]
-        for s in range(n):
-            ys = y[s]
-            for t in range(n):
-                yst = ys * y[t]
-                for u in range(n):
-                    c = C[j, s, t, u]
-                    if c != 0.0:  # the cubic tensor is usually sparse
-                        f -= c * yst * y[u]
-        for r in range(n):
-            out[n + r] += Minv[r, j] * f
-    return tau
+__all__ = ["rhs_full_np", "rhs_np", "torque_np"]
 
 
 def torque_np(Y: ArrayLike, params: tuple) -> np.ndarray | float:
@@ -139,7 +65,7 @@ def torque_np(Y: ArrayLike, params: tuple) -> np.ndarray | float:
 
 
 def rhs_np(y: ArrayLike, params: tuple) -> np.ndarray:
-    """Right-hand side ``y' = f(y)`` of one state in pure numpy (reference for :func:`rhs`).
+    """Right-hand side ``y' = f(y)`` of one state in pure numpy (a reference of the compiled forms).
 
     Parameters
     ----------

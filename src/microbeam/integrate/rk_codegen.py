@@ -21,8 +21,12 @@ The method is chosen at compile time by the *type* of a marker (:data:`METHOD_MA
 unsigned integer whose width names the method), as the right-hand-side variants are
 (:data:`~microbeam.integrate.kernel_rhs.VARIANTS`), so that each method is compiled (and
 cached) only when it is used. numba's cache does not see a change of this generated code:
-after editing a tableau, delete the ``__pycache__`` of this package. Everything is
-dimensionless.
+after editing a tableau, delete the ``__pycache__`` of this package.
+
+A fixed-step method (:data:`~microbeam.integrate.rk_methods.FIXED_METHODS`) gets one function,
+:func:`fixed_step` (its marker :data:`FIXED_MARKERS`): the stages through the same stage
+generator, then ``y <- y + h sum_j B_j k_j`` (the weights' row, written like a stage input).
+Everything is dimensionless.
 """
 
 from __future__ import annotations
@@ -34,10 +38,10 @@ from numba import types
 from numba.extending import overload
 
 from microbeam.integrate.kernel_rhs import rhs_v
-from microbeam.integrate.rk_methods import RK_METHODS, RKMethod
+from microbeam.integrate.rk_methods import FIXED_METHODS, RK_METHODS, FixedRK, RKMethod
 
-__all__ = ["METHOD_MARKERS", "generated_source", "rk_dense", "rk_dense_eval", "rk_error", "rk_extra",
-           "rk_stages"]
+__all__ = ["FIXED_MARKERS", "METHOD_MARKERS", "fixed_step", "generated_fixed_source", "generated_source",
+           "rk_dense", "rk_dense_eval", "rk_error", "rk_extra", "rk_stages"]
 
 _WIDTHS = (np.uint8, np.uint16, np.uint32, np.uint64)
 if len(RK_METHODS) > len(_WIDTHS):  # pragma: no cover - a developer's slip
@@ -53,13 +57,40 @@ def _lit(x: float) -> str:
     return repr(float(x))
 
 
-def _stage_lines(rk: RKMethod, s: int, dst: str) -> list[str]:
-    """Stage ``s``: ``dst = y + hs * sum_j A[s, j] ks[j]`` (nonzero terms, ascending j), then f."""
+def _input_lines(rk: RKMethod | FixedRK, s: int, dst: str) -> list[str]:
+    """``dst = y + hs * sum_j A[s, j] ks[j]`` (nonzero terms, ascending j)."""
     lines = ["    for i in range(m):", "        acc = 0.0"]
     lines += [f"        acc += {_lit(rk.A[s, j])} * ks[{j}, i]" for j in range(s) if rk.A[s, j] != 0.0]
-    lines += [f"        {dst}[i] = y[i] + hs * acc",
-              f"    tau = rhs_v(v, t + {_lit(rk.C[s])} * hs, {dst}, ks[{s}], P, w)"]
-    return lines
+    return [*lines, f"        {dst}[i] = y[i] + hs * acc"]
+
+
+def _stage_lines(rk: RKMethod | FixedRK, s: int, dst: str) -> list[str]:
+    """Stage ``s``: its input into ``dst`` (:func:`_input_lines`), then ``ks[s] = f(dst)``."""
+    return [*_input_lines(rk, s, dst), f"    tau = rhs_v(v, t + {_lit(rk.C[s])} * hs, {dst}, ks[{s}], P, w)"]
+
+
+def generated_fixed_source(rk: FixedRK) -> str:
+    """The Python source of ``fixed_step`` of the fixed-step method ``rk`` (module docstring).
+
+    Parameters
+    ----------
+    rk : FixedRK
+        The method.
+
+    Returns
+    -------
+    str
+        Source defining ``fixed_step(mk, v, t, hs, y, ks, ytmp, P, w, m)``: one step from ``y``
+        (updated in place), ``ks`` ``(n_stages, m)`` and ``ytmp`` ``(m,)`` scratch; returns the
+        torque of the first stage (at ``t, y``).
+    """
+    out = ["def fixed_step(mk, v, t, hs, y, ks, ytmp, P, w, m):",
+           '    """One step in place; returns the torque at the start of the step."""',
+           "    tau0 = rhs_v(v, t, y, ks[0], P, w)"]
+    for s in range(1, rk.n_stages):
+        out += _stage_lines(rk, s, "ytmp")
+    out += _input_lines(rk, rk.n_stages, "y")
+    return "\n".join([*out, "    return tau0"]) + "\n"
 
 
 def generated_source(rk: RKMethod) -> str:
@@ -129,7 +160,57 @@ def _compile(rk: RKMethod) -> dict:
     return {k: scope[k] for k in ("stages", "extra", "error", "dense", "dense_eval")}
 
 
+def _compile_fixed(rk: FixedRK):
+    scope = {"rhs_v": rhs_v}
+    exec(generated_fixed_source(rk), scope)
+    return scope["fixed_step"]
+
+
 _GENERATED = {name: _compile(rk) for name, rk in RK_METHODS.items()}
+_FIXED = {name: _compile_fixed(rk) for name, rk in FIXED_METHODS.items()}
+_FIXED_WIDTHS = (np.int8, np.int16, np.int32, np.int64)
+if len(FIXED_METHODS) > len(_FIXED_WIDTHS):  # pragma: no cover - a developer's slip
+    raise RuntimeError("more fixed-step methods than marker types; add a marker scheme")
+
+#: Compile-time marker of each fixed-step method (a signed integer whose width names it).
+FIXED_MARKERS: dict[str, np.signedinteger] = {
+    name: _FIXED_WIDTHS[i](0) for i, name in enumerate(FIXED_METHODS)}
+
+
+def _fixed_of(mk) -> str:
+    """The fixed-step method named by a marker (numba type at compile time, numpy dtype in Python)."""
+    bits = mk.bitwidth if isinstance(mk, types.Integer) else np.asarray(mk).dtype.itemsize * 8
+    return list(FIXED_METHODS)[[np.dtype(w).itemsize * 8 for w in _FIXED_WIDTHS].index(bits)]
+
+
+def fixed_step(mk, v, t, hs, y, ks, ytmp, P, w, m):
+    """One step of the fixed-step method of marker ``mk`` from ``y`` (updated in place).
+
+    Parameters
+    ----------
+    mk : numpy.signedinteger
+        The method's marker (:data:`FIXED_MARKERS`).
+    v : numpy.integer
+        The right-hand side's variant marker (:data:`~microbeam.integrate.kernel_rhs.VARIANTS`).
+    t, hs : float
+        Start time of the step and the step size (nondimensional).
+    y : numpy.ndarray
+        ``(m,)`` state, replaced by the state at ``t + hs``.
+    ks, ytmp : numpy.ndarray
+        Scratch: ``(n_stages, m)`` stage derivatives and ``(m,)`` stage inputs.
+    P : tuple
+        The packed system (:class:`~microbeam.integrate.system_pack.KernelSystem`).
+    w : numpy.ndarray
+        Work array of the right-hand side.
+    m : int
+        Number of states.
+
+    Returns
+    -------
+    float
+        The torque of the first stage (at ``t, y``).
+    """
+    return _FIXED[_fixed_of(mk)](mk, v, t, hs, y, ks, ytmp, P, w, m)
 
 
 def _method_of(mk) -> str:
@@ -270,6 +351,11 @@ def rk_dense_eval(mk, qd, y, hs, x, out, m):
 
 # the overloads return the generated functions themselves (same signatures): a call in compiled
 # code is a direct call of the method's code, which LLVM inlines
+
+
+@overload(fixed_step)
+def _fixed_step(mk, v, t, hs, y, ks, ytmp, P, w, m):  # pragma: no cover - compiled
+    return _FIXED[_fixed_of(mk)]
 
 
 @overload(rk_stages)

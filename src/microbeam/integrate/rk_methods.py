@@ -16,7 +16,12 @@ The continuous extension of both is written in one nested form over the stages `
 the step (the extra ones included), ``y(t + x h) = y + h f_0 (Q_0 + f_1 (Q_1 + f_2 (...)))``
 with ``Q = K^T P`` and each factor ``f_p`` either ``x`` or ``1 - x``: all ``x`` for DOPRI5
 (Horner's form of scipy's ``RkDenseOutput``), alternating for DOP853 (scipy's
-``Dop853DenseOutput``), so one dense-output loop serves both. Everything is dimensionless.
+``Dop853DenseOutput``), so one dense-output loop serves both.
+
+The fixed-step methods (:data:`FIXED_METHODS`, classic RK4 today) are tableaux too
+(:class:`FixedRK`): the hybrid sampled-data loop and the fixed-step lanes run their stages
+through the same generator (:mod:`microbeam.integrate.rk_codegen`) and the same lane stage
+loop as the adaptive pairs. Everything is dimensionless.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ import microbeam.integrate.tableau as dp5
 import microbeam.integrate.tableau_dop853 as dp8
 from microbeam.integrate.stepsize import PIController
 
-__all__ = ["RK_METHODS", "KernelTableau", "RKMethod"]
+__all__ = ["FIXED_METHODS", "RK4", "RK_METHODS", "FixedRK", "KernelTableau", "RKMethod"]
 
 #: The arrays a kernel receives: ``(A, C, E, E_aux, P, ints)`` (see :meth:`RKMethod.kernel_tableau`).
 KernelTableau = tuple
@@ -161,3 +166,50 @@ def _dop853() -> RKMethod:
 
 #: The compiled methods by name.
 RK_METHODS: dict[str, RKMethod] = {"dopri5": _dopri5(), "dop853": _dop853()}
+
+
+@dataclass(frozen=True, eq=False)
+class FixedRK:
+    """An explicit Runge–Kutta method without error control (fixed steps; dimensionless data).
+
+    Attributes
+    ----------
+    name : str
+        Registry name.
+    order : int
+        Order of the method.
+    A : numpy.ndarray
+        ``(S + 1, S + 1)`` Runge–Kutta matrix of the ``S`` stages, its row ``S`` the weights
+        ``B`` (the update ``y_new = y + h sum_j B_j k_j`` is that row's stage input).
+    C : numpy.ndarray
+        ``(S + 1,)`` nodes (the last is 1, the end of the step).
+    """
+
+    name: str
+    order: int
+    A: np.ndarray
+    C: np.ndarray
+
+    @property
+    def n_stages(self) -> int:
+        """Right-hand-side evaluations per step."""
+        return int(self.A.shape[0] - 1)
+
+    @property
+    def B(self) -> np.ndarray:
+        """Weights of the update, ``(n_stages,)``."""
+        return self.A[self.n_stages, : self.n_stages]
+
+
+def _rk4() -> FixedRK:
+    a = np.zeros((5, 5))
+    a[1, 0] = a[2, 1] = 0.5
+    a[3, 2] = 1.0
+    a[4, :4] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0]
+    return FixedRK(name="rk4", order=4, A=_frozen(a), C=_frozen([0.0, 0.5, 0.5, 1.0, 1.0]))
+
+
+#: The classic Runge–Kutta method of order 4.
+RK4: FixedRK = _rk4()
+#: The fixed-step methods by name.
+FIXED_METHODS: dict[str, FixedRK] = {"rk4": RK4}

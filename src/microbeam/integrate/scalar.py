@@ -22,6 +22,7 @@ from microbeam.integrate.rk_methods import RK_METHODS
 from microbeam.integrate.scalar_kernel import eval_states, scalar_kernel
 from microbeam.integrate.status import Status
 from microbeam.integrate.system import PolySystem
+from microbeam.integrate.system_pack import KernelSystem
 
 __all__ = ["EngineResult", "integrate_dop853", "integrate_dopri5", "integrate_rk", "single_pack",
            "state_derivatives", "variant"]
@@ -134,7 +135,7 @@ def check_initial_states(y0: ArrayLike, batch: int | None, m: int) -> np.ndarray
     return arr
 
 
-def single_pack(system: PolySystem) -> tuple:
+def single_pack(system: PolySystem) -> KernelSystem:
     """The packed arrays of an unbatched system as 1-D rows (the scalar and GPU kernels' ``P``).
 
     Parameters
@@ -144,10 +145,10 @@ def single_pack(system: PolySystem) -> tuple:
 
     Returns
     -------
-    tuple
+    KernelSystem
         ``(ints, Minv, K, lin, cmat, monos, pairs, inert, prof)`` (1-D arrays).
     """
-    return tuple(a[0] if a.ndim == 2 else a for a in system.packed)
+    return KernelSystem(*(a[0] if a.ndim == 2 else a for a in system.packed))
 
 
 def variant(system: PolySystem) -> np.integer:

@@ -46,7 +46,7 @@ from microbeam.integrate.system_pack import (
 
 __all__ = ["PolyParams", "PolySystem"]
 
-#: The parameters in the argument order of the compiled :func:`~microbeam.integrate.rhs.rhs`.
+#: The parameters in the order of :meth:`PolySystem.params` (the numpy references' ``params``).
 PolyParams = tuple
 
 _NAMES = BASE_NAMES

@@ -15,7 +15,7 @@ Everything is nondimensional.
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from microbeam.errors import ParameterError
 __all__ = [
     "BASE_NAMES",
     "INERT_NAMES",
+    "KernelSystem",
     "as_float_array",
     "check_finite",
     "check_mass",
@@ -35,10 +36,42 @@ __all__ = [
     "pack_rows",
 ]
 
-#: The constant-mass fields, in the argument order of :func:`microbeam.integrate.rhs.rhs` (then tip).
+#: The constant-mass fields, in the order of :meth:`~microbeam.integrate.system.PolySystem.params` (then tip).
 BASE_NAMES = ("Minv", "K", "C", "b", "kq", "kv", "qref", "cm", "kc", "tau0", "tip")
 #: The optional fields of a configuration-dependent mass matrix (issue 11 plants).
 INERT_NAMES = ("M0", "mb", "J0", "Kc", "Ct", "Et", "Z")
+
+
+class KernelSystem(NamedTuple):
+    """One packed system as the compiled kernels take it (a numba record; layout of ``kernel_rhs``).
+
+    The fields are 1-D arrays (one lane) or rows ``(B or 1, size)`` (:func:`pack_rows`).
+
+    Attributes
+    ----------
+    ints : numpy.ndarray
+        ``(n, nmono, npair, mass, profile_kind)`` (int64).
+    Minv, K : numpy.ndarray
+        Inverse mass and stiffness matrices, flattened ``(n*n,)``.
+    lin : numpy.ndarray
+        ``[b, kq, kv, qref, cm, tip]`` then ``kc, tau0`` (``6n + 2``).
+    cmat, monos, pairs : numpy.ndarray
+        The cubic force over its monomials (:func:`cubic_monomials`).
+    inert : numpy.ndarray
+        ``[M0, mb, J0, Kc, Ct, Et, Z, alpha, beta]`` flattened.
+    prof : numpy.ndarray
+        Parameters of a prescribed hub motion.
+    """
+
+    ints: np.ndarray
+    Minv: np.ndarray
+    K: np.ndarray
+    lin: np.ndarray
+    cmat: np.ndarray
+    monos: np.ndarray
+    pairs: np.ndarray
+    inert: np.ndarray
+    prof: np.ndarray
 
 
 def lane_shapes(n: int) -> dict[str, tuple[int, ...]]:
