@@ -47,7 +47,7 @@ import time, numpy as np
 from microbeam.closed_loop import nondim_system
 from microbeam.control import DEFAULT_GAINS, design_controlled_lagrangian
 from microbeam.implement import Implementation, simulate_hybrid
-from microbeam.integrate import PolySystem, integrate_batch
+from microbeam.integrate import PolySystem, SolverOptions, integrate_batch
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.simulate import initial_state, simulate
@@ -65,8 +65,9 @@ for name, n, kin in (("n-mode", 2, "paper"), ("n-mode-4", 4, "paper"), ("general
     lanes = PolySystem.stack([loop.system] * 64)
     y0 = np.stack([loop.scales.to_nondim(x0)] * 64)
     s_end = 1e-3 / loop.scales.time
-    rows = {"scalar-dop853": best(lambda: simulate(p, ctrl, x0, 3e-3, method="dop853", n_save=11)),
-            "batched-dop853": best(lambda: integrate_batch(lanes, y0, s_end, method="dop853")),
+    dop853 = SolverOptions(method="dop853")
+    rows = {"scalar-dop853": best(lambda: simulate(p, ctrl, x0, 3e-3, options=dop853, n_save=11)),
+            "batched-dop853": best(lambda: integrate_batch(lanes, y0, s_end, options=dop853)),
             "hybrid-rk4": best(lambda: simulate_hybrid(p, ctrl, Implementation(2e6), x0, 1e-3))}
     for k, v in rows.items():
         print(f"{k + '/' + name:32s} {v * 1e3:9.2f} ms CPU per call", flush=True)

@@ -60,17 +60,21 @@ def run_form(form: str) -> None:
     if form not in ENGINE_FORMS:
         raise ParameterError(f"engine form {form!r} is unknown; pass one of {', '.join(ENGINE_FORMS)}.")
     engine, plant_kind = form.split("/")
+    from microbeam.integrate import SolverOptions
+
     plant, ctrl, x0, loop = _problem(plant_kind)
+    method = engine.split("-")[1]
+    opts = SolverOptions(method=method) if method in ("dop853", "dopri5") else None
     if engine.startswith("scalar-"):
         from microbeam.simulate import simulate
 
-        simulate(plant, ctrl, x0, 2e-5, method=engine.removeprefix("scalar-"), n_save=11)
+        simulate(plant, ctrl, x0, 2e-5, options=opts, n_save=11)
     elif engine.startswith("batched-"):
         from microbeam.integrate import PolySystem, integrate_batch
 
         lanes = PolySystem.stack([loop.system, loop.system])
         y0 = np.stack([loop.scales.to_nondim(x0)] * 2)
-        integrate_batch(lanes, y0, 1.0, method=engine.removeprefix("batched-"))
+        integrate_batch(lanes, y0, 1.0, options=opts)
     elif engine == "fixed-rk4":
         from microbeam.integrate import PolySystem
         from microbeam.integrate.fixed import integrate_fixed
