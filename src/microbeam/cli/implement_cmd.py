@@ -205,7 +205,7 @@ def implement_cmd(
         )
     output_file(out, "--out", NETCDF_SUFFIXES)  # the output-path policy of every command (microbeam.io)
     output_figure(plot)
-    design = scenario_model(config, 1, None, None)
+    design = scenario_model(config, 1, None, None, design=True)
     plant = Plant.from_model(scenario_model(config, modes, None, None, kinetics=kinetics))
     ctrl = design_controlled_lagrangian(design, gains_from_cli(design, a, eps, omega, si, gains_file))
     spec = NoiseSpec.parse(noise) if noise is not None else None
