@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from microbeam.docstrings import filldoc
 
-__all__ = ["Batched", "bordered", "column", "scalar_or_array", "take_value"]
+__all__ = ["Batched", "bordered", "column", "inverse", "real_array", "scalar_or_array", "take_value"]
 
 
 @filldoc
@@ -49,6 +49,61 @@ def column(x: ArrayLike) -> np.ndarray:
     return np.asarray(x, dtype=float)[..., None]
 
 
+def real_array(x: ArrayLike) -> np.ndarray:
+    """``x`` as a float64 array, or unchanged as an object array of balls (validated arithmetic).
+
+    The physics path is written once for floats and for the arb balls of
+    :mod:`microbeam.certify`, which enclose it rigorously: a conversion to float would drop
+    a ball's radius, so object arrays pass through.
+
+    Parameters
+    ----------
+    x : array_like
+        Real numbers, or an object array (of python-flint ``arb`` balls).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``np.asarray(x, dtype=float)``, or the object array.
+    """
+    a = np.asarray(x)
+    return a if a.dtype == object else np.asarray(a, dtype=float)
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    """Inverse of a (batch of) square matrices: ``numpy.linalg.inv``, or Gauss-Jordan on objects.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        ``(..., n, n)`` float array, or object array of arb balls or of the differentiating balls
+        of :mod:`microbeam.certify` (:func:`real_array`).
+
+    Returns
+    -------
+    numpy.ndarray
+        The inverse(s). On balls, elimination without pivoting (the mass matrix is positive
+        definite) encloses every inverse of a matrix in the balls; a pivot ball that contains 0
+        raises ``ZeroDivisionError``.
+    """
+    a = real_array(a)
+    if a.dtype != object:
+        return np.linalg.inv(a)
+    n = a.shape[-1]
+    out = np.empty(a.shape, dtype=object)
+    for idx in np.ndindex(a.shape[:-2]):
+        m = [list(row) + [1.0 if i == j else 0.0 for j in range(n)] for i, row in enumerate(a[idx])]
+        for k in range(n):
+            piv = m[k][k]
+            m[k] = [x / piv for x in m[k]]
+            for i in range(n):
+                if i != k:
+                    f = m[i][k]
+                    m[i] = [x - f * y for x, y in zip(m[i], m[k], strict=True)]
+        out[idx] = np.array([row[n:] for row in m], dtype=object)
+    return out
+
+
 def bordered(ff: np.ndarray, off: np.ndarray, corner: ArrayLike) -> np.ndarray:
     """The symmetric block matrix ``[[ff, off], [off^T, corner]]`` over a batch.
 
@@ -67,7 +122,8 @@ def bordered(ff: np.ndarray, off: np.ndarray, corner: ArrayLike) -> np.ndarray:
         ``(..., N+1, N+1)``, the leading axes broadcast.
     """
     n = ff.shape[-1] + 1
-    out = np.empty((*np.broadcast_shapes(ff.shape[:-2], off.shape[:-1], np.shape(corner)), n, n))
+    dtype = np.result_type(np.asarray(ff), np.asarray(off), np.asarray(corner))  # object: balls kept
+    out = np.empty((*np.broadcast_shapes(ff.shape[:-2], off.shape[:-1], np.shape(corner)), n, n), dtype)
     out[..., :-1, :-1] = ff
     out[..., :-1, -1] = out[..., -1, :-1] = off
     out[..., -1, -1] = corner

@@ -19,7 +19,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from microbeam.batch import scalar_or_array
+from microbeam.batch import inverse, real_array, scalar_or_array
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw
 from microbeam.integrate import PolySystem
@@ -33,6 +33,7 @@ __all__ = [
     "LinearClosedLoop",
     "check_design_pair",
     "linearize",
+    "loop_arrays",
     "nondim_inertia",
     "nondim_system",
 ]
@@ -164,42 +165,64 @@ def nondim_system(plant: Plant | HubBeamModel, law: FeedbackLaw) -> ClosedLoop:
             f"{model.n_dof}; build it with controller.feedback_law({model.n_modes})."
         )
     sc = Scales.from_model(model)
-    s = sc.coordinates
-    N = model.n_modes
     w1 = 1.0 / np.asarray(sc.time, dtype=float)
-    e0 = np.asarray(sc.energy, dtype=float)
+    arrays = loop_arrays(model, law, sc.coordinates, w1, np.asarray(sc.energy, dtype=float),
+                         np.asarray(sc.torque, dtype=float))
+    system = PolySystem(**arrays, tip=np.append(model.tip, 0.0), **nondim_inertia(model, sc))
+    return ClosedLoop(plant=p, law=law, system=system, scales=sc)
+
+
+def loop_arrays(model: HubBeamModel, law: FeedbackLaw, s: Any, w1: Any, e0: Any, tq: Any) -> dict[str, Any]:
+    """The constant-mass arrays of :class:`~microbeam.integrate.PolySystem` in given units.
+
+    The one assembly of plant + law (eqs. 4 and 15) behind :func:`nondim_system`, which passes the
+    plant's :class:`~microbeam.scaling.Scales`. Written once for floats and for object arrays of
+    arb balls (:mod:`microbeam.certify` passes a model whose matrices enclose a box of devices,
+    with unit scales, so that :func:`microbeam.integrate.linear.state_matrix` gives the SI matrix).
+
+    Parameters
+    ----------
+    model : HubBeamModel
+        The plant model (float or ball matrices).
+    law : FeedbackLaw
+        Feedback in the plant's SI coordinates.
+    s : array_like
+        ``(..., N+1)`` coordinate units [m, ..., m, rad].
+    w1 : array_like
+        Frequency unit [rad/s] (1 / time unit).
+    e0 : array_like
+        Energy unit [J].
+    tq : array_like
+        Torque unit [N m].
+
+    Returns
+    -------
+    dict
+        ``Minv, K, C, b, kq, kv, qref, cm, kc, tau0`` in those units.
+    """
+    s, w1, e0, tq = (real_array(x) for x in (s, w1, e0, tq))
+    N = model.n_modes
     m_nd = (w1**2 / e0)[..., None, None] * (s[..., :, None] * model.mass_matrix * s[..., None, :])
     sf = s[..., :N]
-    k_nd = np.zeros(m_nd.shape)
+    k_nd = np.zeros(m_nd.shape, dtype=m_nd.dtype)
     k_nd[..., :N, :N] = sf[..., :, None] * model.stiffness * sf[..., None, :] / e0[..., None, None]
-    c_nd = np.zeros((*m_nd.shape, m_nd.shape[-1], m_nd.shape[-1]))
+    c_nd = np.zeros((*m_nd.shape, m_nd.shape[-1], m_nd.shape[-1]), dtype=m_nd.dtype)
     c_nd[..., :N, :N, :N, :N] = (
         np.einsum("...rstu,...r,...s,...t,...u->...rstu", model.cubic_coefficients, sf, sf, sf, sf)
         / e0[..., None, None, None, None]
     )
     b = np.zeros(model.n_dof)
     b[-1] = 1.0  # S W tau_ref / E0 = e_theta
-    tq = np.asarray(sc.torque, dtype=float)
     if law.kcubic is not None:  # a general cubic feedback enters the hub row (b = e_theta) as -C[theta]
         kc3 = np.einsum("...rst,...r,...s,...t->...rst", law.kcubic, s, s, s) / tq[..., None, None, None]
         c_nd = np.array(np.broadcast_to(c_nd, (*np.broadcast_shapes(c_nd.shape[:-4], kc3.shape[:-3]),
                                                *c_nd.shape[-4:])))
         c_nd[..., -1, :, :, :] -= kc3
-    system = PolySystem(
-        Minv=np.linalg.inv(m_nd),
-        K=k_nd,
-        C=c_nd,
-        b=b,
-        kq=law.kq * s / tq[..., None],
-        kv=law.kv * s * (w1 / tq)[..., None],
-        qref=law.q_ref / s,
-        cm=law.cm * s,
-        kc=law.kc / tq,
-        tau0=law.tau0 / tq,
-        tip=np.append(model.tip, 0.0),
-        **nondim_inertia(model, sc),
-    )
-    return ClosedLoop(plant=p, law=law, system=system, scales=sc)
+    return {
+        "Minv": inverse(m_nd), "K": k_nd, "C": c_nd, "b": b,
+        "kq": law.kq * s / tq[..., None], "kv": law.kv * s * (w1 / tq)[..., None],
+        "qref": law.q_ref / s, "cm": law.cm * s, "kc": law.kc / tq, "tau0": law.tau0 / tq,
+    }
 
 
 def nondim_inertia(model: HubBeamModel, scales: Scales) -> dict[str, Any]:

@@ -25,19 +25,22 @@ leading axes of the period (one plant at many rates in one call).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
+from microbeam.batch import real_array
 from microbeam.errors import ParameterError
 
-__all__ = ["SampledPlant", "sample", "spectral_radius", "state_feedback", "zoh"]
+__all__ = ["SampledPlant", "augment", "sample", "spectral_radius", "state_feedback", "zoh"]
 
 
 def zoh(
-    a: np.ndarray, b: np.ndarray, period: ArrayLike, theta: ArrayLike = 0.0
+    a: np.ndarray, b: np.ndarray, period: ArrayLike, theta: ArrayLike = 0.0, *,
+    expm: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact zero-order hold with the input switching at ``theta T`` (one batched ``expm``).
 
@@ -52,6 +55,9 @@ def zoh(
     theta : float or array_like
         Fraction(s) of the period before the new command acts, ``0 <= theta < 1`` (broadcast
         with ``period``).
+    expm : callable, optional
+        Matrix exponential of a stack ``(..., m, m)``; default ``scipy.linalg.expm``.
+        :mod:`microbeam.certify` passes a validated enclosure for matrices of balls.
 
     Returns
     -------
@@ -61,15 +67,15 @@ def zoh(
     th = np.asarray(theta, dtype=float)
     if not np.all((th >= 0.0) & (th < 1.0)):
         raise ParameterError(f"theta = {theta!r} must satisfy 0 <= theta < 1; put whole periods in d.")
-    a = np.asarray(a, dtype=float)
+    a = real_array(a)
     n = a.shape[-1]
     t, th = np.broadcast_arrays(np.asarray(period, dtype=float), th)
-    m = np.zeros((n + 1, n + 1))
+    m = np.zeros((n + 1, n + 1), dtype=np.result_type(a, real_array(b)))
     m[:n, :n] = a
     m[:n, n] = b
     split = bool(np.any(th > 0))
     times = np.stack([(1.0 - th) * t, th * t]) if split else t[None]
-    e = sla.expm(times[..., None, None] * m)
+    e = (sla.expm if expm is None else expm)(times[..., None, None] * m)
     phi, g0 = e[0, ..., :n, :n], e[0, ..., :n, n]
     if not split:
         return phi, g0, np.zeros_like(g0)
@@ -127,7 +133,8 @@ class SampledPlant:
 
 
 def sample(
-    a: np.ndarray, b: np.ndarray, period: ArrayLike, d: int = 0, theta: ArrayLike = 0.0
+    a: np.ndarray, b: np.ndarray, period: ArrayLike, d: int = 0, theta: ArrayLike = 0.0, *,
+    expm: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> SampledPlant:
     """Discretise ``x' = A x + B u`` with ZOH and a delay of ``d + theta`` samples.
 
@@ -144,6 +151,8 @@ def sample(
     theta : float or array_like
         Fraction of a sample, ``0 <= theta < 1`` (an array broadcasts with ``period``; a
         register for the fractional part is kept when any entry is > 0).
+    expm : callable, optional
+        Matrix exponential of a stack (:func:`zoh`).
 
     Returns
     -------
@@ -153,13 +162,37 @@ def sample(
     if isinstance(d, bool) or int(d) != d or d < 0:
         raise ParameterError(f"d = {d!r} must be a whole number of samples >= 0.")
     d = int(d)
-    phi, g0, g1 = zoh(a, b, period, theta)
+    phi, g0, g1 = zoh(a, b, period, theta, expm=expm)
+    return augment(phi, g0, g1, d, theta)
+
+
+def augment(phi: np.ndarray, g0: np.ndarray, g1: np.ndarray, d: int, theta: ArrayLike) -> SampledPlant:
+    """The augmented plant with the command registers from the ZOH matrices (module docstring).
+
+    Written once for floats and for object arrays of balls (:mod:`microbeam.certify` encloses
+    ``Phi``, ``Gamma0`` and ``Gamma1`` over a box of devices).
+
+    Parameters
+    ----------
+    phi, g0, g1 : numpy.ndarray
+        ``(..., n, n)``, ``(..., n)``, ``(..., n)`` from :func:`zoh`.
+    d : int
+        Whole samples of delay (>= 0).
+    theta : float or array_like
+        Fraction of a sample, ``0 <= theta < 1``.
+
+    Returns
+    -------
+    SampledPlant
+        ``Aa, Ba`` with the command registers.
+    """
     n = phi.shape[-1]
     split = bool(np.any(np.asarray(theta) > 0))
     r = d + split
     batch = phi.shape[:-2]
-    aa = np.zeros((*batch, n + r, n + r))
-    ba = np.zeros((*batch, n + r))
+    dtype = np.result_type(phi, g0, g1)
+    aa = np.zeros((*batch, n + r, n + r), dtype=dtype)
+    ba = np.zeros((*batch, n + r), dtype=dtype)
     aa[..., :n, :n] = phi
     sp = SampledPlant(phi=phi, gamma0=g0, gamma1=g1, aa=aa, ba=ba, d=d, theta=theta)
     if split:

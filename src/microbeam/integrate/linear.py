@@ -53,7 +53,7 @@ def state_matrix(system: Any) -> np.ndarray:
     dcubic = 3.0 * np.einsum("...rstu,...t,...u->...rs", C, q, q)  # C symmetric in (s, t, u)
     kq_eff = kq + 3.0 * kc * s**2 * cm
     shape = (*np.broadcast_shapes(Minv.shape[:-2], kq.shape[:-1]), 2 * n, 2 * n)
-    a = np.zeros(shape)
+    a = np.zeros(shape, dtype=np.result_type(Minv, K, kq, kv))  # object arrays of balls stay balls
     a[..., :n, n:] = np.eye(n)
     a[..., n:, :n] = Minv @ (b[..., :, None] * kq_eff[..., None, :] - K - dcubic)
     a[..., n:, n:] = Minv @ (b[..., :, None] * kv[..., None, :])

@@ -29,7 +29,7 @@ import numpy as np
 from microbeam.batch import Batched, scalar_or_array
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.model.integrals import frozen
+from microbeam.model.integrals import ModalIntegrals, frozen
 from microbeam.model.kinetics import InertiaTerms, inertia_terms, mass_matrix_at, stiffness_at_rate
 from microbeam.model.modes import check_n_modes
 from microbeam.model.params import TABLE1, Device
@@ -117,6 +117,7 @@ class HubBeamModel(Batched):
     def from_device(
         cls, device: Device = TABLE1, n_modes: int = 1, theory: str = "paper", *,
         kinetics: str = "paper", nonlinearity: str = "stretching", clamp: str = "natural",
+        integrals: ModalIntegrals | None = None,
     ) -> HubBeamModel:
         """Assemble the model of eqs. (1)–(4) for a device.
 
@@ -137,6 +138,9 @@ class HubBeamModel(Batched):
         clamp : str, optional
             ``"natural"`` (default) or ``"kong"`` (:mod:`microbeam.model.basis`; strain-gradient only, one
             device at a time: the basis depends on the device's length scales).
+        integrals : ModalIntegrals, optional
+            The basis integrals to use instead of the clamp's own (:func:`basis_integrals`), e.g.
+            the same enclosed in balls with their quadrature error (:mod:`microbeam.certify`).
 
         Returns
         -------
@@ -151,7 +155,7 @@ class HubBeamModel(Batched):
         n_modes = check_n_modes(n_modes)
         check_theory(theory)
         check_nonlinearity(nonlinearity)
-        ints = basis_integrals(device, n_modes, theory, clamp)
+        ints = basis_integrals(device, n_modes, theory, clamp) if integrals is None else integrals
         inertia = inertia_terms(device, n_modes, kinetics, integrals=ints)
         stiffness, quartic = elastic_tensors(device, n_modes, theory, nonlinearity, integrals=ints)
         return cls(

@@ -13,6 +13,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from microbeam.batch import real_array
 from microbeam.docstrings import filldoc
 from microbeam.model.basis import Basis, basis, check_clamp
 from microbeam.model.modes import check_n_modes
@@ -31,9 +32,10 @@ def frozen(a: np.ndarray) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        A copy that cannot be written to.
+        A copy that cannot be written to (an object array of balls stays one,
+        :func:`microbeam.batch.real_array`).
     """
-    a = np.array(a, dtype=float)
+    a = np.array(real_array(a))
     a.setflags(write=False)
     return a
 

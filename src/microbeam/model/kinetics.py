@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from microbeam.batch import Batched, bordered
+from microbeam.batch import Batched, bordered, real_array
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.model.integrals import ModalIntegrals, frozen, modal_integrals, symmetrize4
@@ -153,7 +153,7 @@ def inertia_terms(device: Device, n_modes: int, kinetics: str = "paper", *,
     bs = device.batch_shape
 
     def col(x: Any, ndim: int) -> np.ndarray:
-        return np.broadcast_to(np.asarray(x, dtype=float), bs).reshape(bs + (1,) * ndim)
+        return np.broadcast_to(real_array(x), bs).reshape(bs + (1,) * ndim)
 
     L, rho_a, rh, mt = device.length, device.mass_per_length, device.hub_radius, device.tip_mass
     p = ints.tip
@@ -172,7 +172,8 @@ def inertia_terms(device: Device, n_modes: int, kinetics: str = "paper", *,
     Z = symmetrize4(Et) / 4.0 - kc4 / col(4.0 * L**2, 4)
     return InertiaTerms(
         kinetics=kinetics, alpha=alpha, beta=beta, M0=frozen(0.5 * (M0 + np.swapaxes(M0, -1, -2))),
-        mb=frozen(mb), J0=J0 if bs else float(J0), Kc=frozen(0.5 * (Kc + np.swapaxes(Kc, -1, -2))),
+        mb=frozen(mb), J0=J0 if bs else real_array(J0).item(),
+        Kc=frozen(0.5 * (Kc + np.swapaxes(Kc, -1, -2))),
         Ct=frozen(Ct), Et=frozen(Et), Z=frozen(Z),
     )
 

@@ -298,8 +298,17 @@ class Device(Batched):
 
 
 def _field_value(name: str, value: Any) -> float | np.ndarray:
-    """A field as a float, or as a read-only float64 array (a batch), checked finite and real."""
+    """A field as a float, or as a read-only float64 array (a batch), checked finite and real.
+
+    A ball (a python-flint ``arb``, or a :class:`microbeam.certify.dual.Dual` carrying its
+    derivatives: an interval of devices) is kept as it is once checked finite: the model's
+    assembly encloses every device in it.
+    """
     unit = _UNITS[name]
+    if hasattr(value, "is_finite") and hasattr(value, "mid"):
+        if not value.is_finite():
+            raise ParameterError(f"Device.{name} = {value!r} is not finite; give a finite ball in {unit}.")
+        return value
     if isinstance(value, np.ndarray) and value.ndim > 0:
         if value.dtype.kind not in "iuf":
             raise ParameterError(

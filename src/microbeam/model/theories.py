@@ -61,6 +61,7 @@ from typing import Any
 
 import numpy as np
 
+from microbeam.batch import real_array
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.model.basis import check_clamp
@@ -303,7 +304,7 @@ def elastic_tensors(
     bs = device.batch_shape
 
     def col(x: Any, ndim: int) -> np.ndarray:
-        return np.broadcast_to(np.asarray(x, dtype=float), bs).reshape(bs + (1,) * ndim)
+        return np.broadcast_to(real_array(x), bs).reshape(bs + (1,) * ndim)
 
     L = device.length
     L2 = col(L, 2)

@@ -1,0 +1,199 @@
+"""Branch and bound over a box of relative parameter changes: proved, counterexample or undecided.
+
+Each sub-box is enclosed in ball arithmetic (:class:`~microbeam.certify.loop.BoxLoop`, with the
+mean-value form of :mod:`~microbeam.certify.dual`); the Routh first column of the closed loop's
+characteristic polynomial (:mod:`~microbeam.certify.polynomials`) proves Hurwitz stability on the
+sub-box when every entry is certainly positive. A sub-box that is not proved has its centre
+checked: when the loop there is unstable both in floating point (the package's own
+:func:`microbeam.closed_loop.linearize`) and in ball arithmetic (a Routh column certainly nonzero
+with a certainly negative entry), that point is a counterexample and the search stops. Otherwise
+the sub-box is bisected along its widest relative side, down to ``max_depth`` bisections; what is
+left is *undecided*, reported with its total volume relative to the box.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from microbeam.certify.loop import BoxLoop
+from microbeam.certify.polynomials import charpoly, routh_column
+from microbeam.closed_loop import Controller, linearize
+from microbeam.control.tune.uncertainty import UncertaintySet, parse_uncertainty
+from microbeam.errors import ParameterError
+from microbeam.model.assembly import HubBeamModel
+from microbeam.model.plant import Plant, as_plant
+
+__all__ = ["VERDICTS", "Certificate", "SubBox", "certify"]
+
+#: The three outcomes, in the order of their exit statuses (0, 3, 4).
+VERDICTS = ("proved", "counterexample", "undecided")
+
+
+@dataclass(frozen=True)
+class SubBox:
+    """One leaf of the search.
+
+    Attributes
+    ----------
+    lo, hi : tuple of float
+        Corners [-].
+    verdict : str
+        ``"proved"``, ``"unstable"`` (its centre is the counterexample) or ``"undecided"``.
+    """
+
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    verdict: str
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Result of :func:`certify`.
+
+    Attributes
+    ----------
+    verdict : str
+        One of :data:`VERDICTS`.
+    uncertainty : UncertaintySet
+        The box.
+    boxes : tuple of SubBox
+        The leaves (proved, undecided, and the counterexample's box).
+    counterexample : dict or None
+        ``{name: delta}`` of an unstable point (with ``max_real_s`` [1/s] in floating point).
+    undecided_volume : float
+        Total volume of the undecided leaves relative to the box [-].
+    evaluations : int
+        Sub-boxes enclosed.
+    seconds : float
+        Wall time of the search [s] (informative).
+    """
+
+    verdict: str
+    uncertainty: UncertaintySet
+    boxes: tuple[SubBox, ...] = field(repr=False)
+    counterexample: dict | None
+    undecided_volume: float
+    evaluations: int
+    seconds: float
+
+    def to_dict(self) -> dict:
+        """JSON-friendly summary (every leaf included)."""
+        u = self.uncertainty
+        return {
+            "verdict": self.verdict,
+            "uncertainty": {n: [a, b] for n, a, b in zip(u.names, u.lo, u.hi, strict=True)},
+            "counterexample": self.counterexample,
+            "undecided_volume": self.undecided_volume,
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+            "boxes": [{"lo": list(b.lo), "hi": list(b.hi), "verdict": b.verdict} for b in self.boxes],
+        }
+
+
+def _signs(col: list) -> str:
+    """``"stable"`` (all > 0), ``"unstable"`` (all nonzero, one < 0) or ``"unknown"``, on balls."""
+    vals = [getattr(c, "value", c) for c in col]
+    if all(v > 0 for v in vals):
+        return "stable"
+    if all((v > 0) or (v < 0) for v in vals):
+        return "unstable"
+    return "unknown"
+
+
+def _enclosed(loop: BoxLoop, centre: tuple, half: tuple, derivatives: bool) -> str:
+    try:
+        return _signs(routh_column(charpoly(loop.closed(centre, half, derivatives=derivatives))))
+    except ZeroDivisionError:
+        return "unknown"
+
+
+def certify(
+    plant: Plant | HubBeamModel,
+    controller: Controller,
+    uncertainty: UncertaintySet | str,
+    *,
+    max_depth: int = 24,
+    max_boxes: int = 200000,
+) -> Certificate:
+    """Prove Hurwitz stability of the linearised loop on every point of a box, or refute it.
+
+    Parameters
+    ----------
+    plant : Plant or HubBeamModel
+        The nominal plant (any mode count, theory and kinetics of the package).
+    controller : Controller
+        Any controller of :mod:`microbeam.control` (paper or tuned CL, N-mode CL, LQR), fixed.
+    uncertainty : UncertaintySet or str
+        The box of relative changes (eq. 28), e.g. ``"length=-0.07:0.5"``.
+    max_depth : int
+        Most bisections of one sub-box (>= 1).
+    max_boxes : int
+        Most sub-boxes enclosed (>= 1).
+
+    Returns
+    -------
+    Certificate
+        ``proved`` on the whole box, a ``counterexample``, or the ``undecided`` sub-boxes.
+    """
+    u = parse_uncertainty(uncertainty) if isinstance(uncertainty, str) else uncertainty
+    if not isinstance(u, UncertaintySet):
+        raise ParameterError(f"uncertainty must be an UncertaintySet or a string such as "
+                             f"'length=-0.1:0.1', got {type(uncertainty).__name__}.")
+    for name, value in (("max_depth", max_depth), ("max_boxes", max_boxes)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ParameterError(f"{name} = {value!r} must be a whole number >= 1.")
+    p = as_plant(plant)
+    if p.batch_shape:
+        raise ParameterError(f"plant is a batch of {p.batch_shape} plants; certify one nominal plant.")
+    t0 = time.perf_counter()
+    loop = BoxLoop.build(p, controller, u.names)
+    width0 = np.subtract(u.hi, u.lo)
+    leaves: list[SubBox] = []
+    queue = deque([(np.array(u.lo, dtype=float), np.array(u.hi, dtype=float), 0)])
+    evaluations = 0
+    counter = None
+    while queue:
+        lo, hi = queue[0][0], queue[0][1]
+        depth = queue.popleft()[2]
+        centre, half = tuple((lo + hi) / 2), tuple((hi - lo) / 2)
+        evaluations += 1
+        if _enclosed(loop, centre, half, derivatives=True) == "stable":
+            leaves.append(SubBox(tuple(lo), tuple(hi), "proved"))
+            continue
+        counter = _counterexample(p, controller, loop, u.names, centre)
+        if counter is not None:
+            leaves.append(SubBox(tuple(lo), tuple(hi), "unstable"))
+            break
+        if depth >= max_depth or evaluations + len(queue) >= max_boxes:
+            leaves.append(SubBox(tuple(lo), tuple(hi), "undecided"))
+            continue
+        k = int(np.argmax((hi - lo) / width0))
+        mid = (lo[k] + hi[k]) / 2
+        left_hi, right_lo = hi.copy(), lo.copy()
+        left_hi[k], right_lo[k] = mid, mid
+        queue.extend([(lo, left_hi, depth + 1), (right_lo, hi, depth + 1)])
+    vol = float(np.prod(width0))
+    undecided = sum(float(np.prod(np.subtract(b.hi, b.lo))) for b in leaves if b.verdict == "undecided")
+    if counter is not None:
+        verdict = "counterexample"
+        undecided += sum(float(np.prod(b - a)) for a, b, _ in queue)
+    else:
+        verdict = "undecided" if undecided > 0 else "proved"
+    return Certificate(verdict=verdict, uncertainty=u, boxes=tuple(leaves), counterexample=counter,
+                       undecided_volume=undecided / vol, evaluations=evaluations,
+                       seconds=time.perf_counter() - t0)
+
+
+def _counterexample(plant: Plant, controller: Controller, loop: BoxLoop, names: tuple,
+                    point: tuple) -> dict | None:
+    """``{name: delta, "max_real_s": ...}`` when ``point`` is unstable in floats and in balls."""
+    lin = linearize(plant.with_changes(dict(zip(names, point, strict=True))), controller)
+    if not float(lin.max_real) > 0:
+        return None
+    if _enclosed(loop, point, tuple(0.0 for _ in point), derivatives=False) != "unstable":
+        return None
+    return {**{n: float(x) for n, x in zip(names, point, strict=True)}, "max_real_s": float(lin.max_real)}
