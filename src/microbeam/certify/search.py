@@ -1,14 +1,16 @@
 """Branch and bound over a box of relative parameter changes: proved, counterexample or undecided.
 
 Each sub-box is enclosed in ball arithmetic (:class:`~microbeam.certify.loop.BoxLoop`, with the
-mean-value form of :mod:`~microbeam.certify.dual`); the Routh first column of the closed loop's
-characteristic polynomial (:mod:`~microbeam.certify.polynomials`) proves Hurwitz stability on the
-sub-box when every entry is certainly positive. A sub-box that is not proved has its centre
-checked: when the loop there is unstable both in floating point (the package's own
-:func:`microbeam.closed_loop.linearize`) and in ball arithmetic (a Routh column certainly nonzero
-with a certainly negative entry), that point is a counterexample and the search stops. Otherwise
-the sub-box is bisected along its widest relative side, down to ``max_depth`` bisections; what is
-left is *undecided*, reported with its total volume relative to the box.
+mean-value form of :mod:`~microbeam.certify.dual`; sampled loops by :mod:`~microbeam.certify.sampled`).
+Stability on the sub-box is proved by isolated Gershgorin discs of the near-diagonalised matrix
+(:mod:`~microbeam.certify.spectrum`) or, for the continuous loop, by the Routh first column of
+its characteristic polynomial (:mod:`~microbeam.certify.polynomials`) certainly positive. A
+sub-box that is not proved has its centre checked: when the loop there is unstable both in
+floating point (the package's own :func:`microbeam.closed_loop.linearize`, or the spectral
+radius of :func:`microbeam.implement.loop.digital_loop`) and in ball arithmetic (a Routh column
+certainly nonzero with a certainly negative entry), that point is a counterexample and the search
+stops. Otherwise the sub-box is bisected along its widest relative side, down to ``max_depth``
+bisections; what is left is *undecided*, reported with its total volume relative to the box.
 """
 
 from __future__ import annotations
@@ -20,10 +22,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from microbeam.certify.loop import BoxLoop
-from microbeam.certify.polynomials import charpoly, routh_column
+from microbeam.certify.polynomials import bilinear, charpoly, routh_column
+from microbeam.certify.sampled import sampled_closed
+from microbeam.certify.spectrum import gershgorin_stable
 from microbeam.closed_loop import Controller, linearize
 from microbeam.control.tune.uncertainty import UncertaintySet, parse_uncertainty
 from microbeam.errors import ParameterError
+from microbeam.implement.implementation import Implementation
+from microbeam.implement.loop import digital_loop
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 
@@ -104,11 +110,37 @@ def _signs(col: list) -> str:
     return "unknown"
 
 
-def _enclosed(loop: BoxLoop, centre: tuple, half: tuple, derivatives: bool) -> str:
+@dataclass(frozen=True)
+class _Sampling:
+    period_s: float
+    d: int
+    theta: float
+
+
+def _matrix(loop: BoxLoop, centre: tuple, half: tuple, sampling: _Sampling | None, derivatives: bool):
+    if sampling is None:
+        return loop.closed(centre, half, derivatives=derivatives)
+    return sampled_closed(loop, centre, half, sampling.period_s, sampling.d, sampling.theta,
+                          derivatives=derivatives)
+
+
+def _routh(a, sampling: _Sampling | None) -> str:
     try:
-        return _signs(routh_column(charpoly(loop.closed(centre, half, derivatives=derivatives))))
+        c = charpoly(a)
+        return _signs(routh_column(c if sampling is None else bilinear(c)))
     except ZeroDivisionError:
         return "unknown"
+
+
+def _proved(loop: BoxLoop, centre: tuple, half: tuple, sampling: _Sampling | None) -> bool:
+    """Gershgorin discs after a similarity (spectrum), then the Routh column (continuous only)."""
+    try:
+        a = _matrix(loop, centre, half, sampling, True)
+    except ZeroDivisionError:  # a pivot of the mass matrix or of V^-1 not decided on this box
+        return False
+    if gershgorin_stable(a, half, discrete=sampling is not None):
+        return True
+    return sampling is None and _routh(a, None) == "stable"
 
 
 def certify(
@@ -116,6 +148,8 @@ def certify(
     controller: Controller,
     uncertainty: UncertaintySet | str,
     *,
+    sample_rate_hz: float | None = None,
+    delay_s: float = 0.0,
     max_depth: int = 24,
     max_boxes: int = 200000,
 ) -> Certificate:
@@ -129,6 +163,12 @@ def certify(
         Any controller of :mod:`microbeam.control` (paper or tuned CL, N-mode CL, LQR), fixed.
     uncertainty : UncertaintySet or str
         The box of relative changes (eq. 28), e.g. ``"length=-0.07:0.5"``.
+    sample_rate_hz : float, optional
+        Sample rate f_s [Hz] of a digital implementation: prove Schur stability of the exact ZOH
+        discretisation with the computation delay (:mod:`~microbeam.certify.sampled`) instead
+        of Hurwitz stability of the continuous loop.
+    delay_s : float
+        Computation delay tau_d [s] (with ``sample_rate_hz``; whole and fractional samples).
     max_depth : int
         Most bisections of one sub-box (>= 1).
     max_boxes : int
@@ -146,6 +186,12 @@ def certify(
     for name, value in (("max_depth", max_depth), ("max_boxes", max_boxes)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ParameterError(f"{name} = {value!r} must be a whole number >= 1.")
+    sampling = None
+    if sample_rate_hz is not None:
+        impl = Implementation(rate_hz=sample_rate_hz, delay_seconds=delay_s)
+        sampling = _Sampling(impl.period_s, *impl.whole_and_fraction)
+    elif delay_s:
+        raise ParameterError(f"delay_s = {delay_s!r} needs a sample rate (sample_rate_hz, --fs).")
     p = as_plant(plant)
     if p.batch_shape:
         raise ParameterError(f"plant is a batch of {p.batch_shape} plants; certify one nominal plant.")
@@ -161,10 +207,10 @@ def certify(
         depth = queue.popleft()[2]
         centre, half = tuple((lo + hi) / 2), tuple((hi - lo) / 2)
         evaluations += 1
-        if _enclosed(loop, centre, half, derivatives=True) == "stable":
+        if _proved(loop, centre, half, sampling):
             leaves.append(SubBox(tuple(lo), tuple(hi), "proved"))
             continue
-        counter = _counterexample(p, controller, loop, u.names, centre)
+        counter = _counterexample(p, controller, loop, u.names, centre, sampling)
         if counter is not None:
             leaves.append(SubBox(tuple(lo), tuple(hi), "unstable"))
             break
@@ -176,11 +222,11 @@ def certify(
         left_hi, right_lo = hi.copy(), lo.copy()
         left_hi[k], right_lo[k] = mid, mid
         queue.extend([(lo, left_hi, depth + 1), (right_lo, hi, depth + 1)])
+    leaves.extend(SubBox(tuple(a), tuple(b), "undecided") for a, b, _ in queue)  # left by a counterexample
     vol = float(np.prod(width0))
     undecided = sum(float(np.prod(np.subtract(b.hi, b.lo))) for b in leaves if b.verdict == "undecided")
     if counter is not None:
         verdict = "counterexample"
-        undecided += sum(float(np.prod(b - a)) for a, b, _ in queue)
     else:
         verdict = "undecided" if undecided > 0 else "proved"
     return Certificate(verdict=verdict, uncertainty=u, boxes=tuple(leaves), counterexample=counter,
@@ -189,11 +235,23 @@ def certify(
 
 
 def _counterexample(plant: Plant, controller: Controller, loop: BoxLoop, names: tuple,
-                    point: tuple) -> dict | None:
-    """``{name: delta, "max_real_s": ...}`` when ``point`` is unstable in floats and in balls."""
-    lin = linearize(plant.with_changes(dict(zip(names, point, strict=True))), controller)
-    if not float(lin.max_real) > 0:
+                    point: tuple, sampling: _Sampling | None) -> dict | None:
+    """``{name: delta, measure: ...}`` when ``point`` is unstable in floats and in balls."""
+    at = plant.with_changes(dict(zip(names, point, strict=True)))
+    if sampling is None:
+        measure, value = "max_real_s", float(linearize(at, controller).max_real)
+        unstable = value > 0
+    else:
+        impl = Implementation(rate_hz=1.0 / sampling.period_s, delay_samples=sampling.d + sampling.theta)
+        measure, value = "spectral_radius", float(digital_loop(at, controller, impl).spectral_radius)
+        unstable = value > 1
+    if not unstable:
         return None
-    if _enclosed(loop, point, tuple(0.0 for _ in point), derivatives=False) != "unstable":
+    zero = tuple(0.0 for _ in point)
+    try:
+        verdict = _routh(_matrix(loop, point, zero, sampling, False), sampling)
+    except ZeroDivisionError:
         return None
-    return {**{n: float(x) for n, x in zip(names, point, strict=True)}, "max_real_s": float(lin.max_real)}
+    if verdict != "unstable":
+        return None
+    return {**{n: float(x) for n, x in zip(names, point, strict=True)}, measure: value}

@@ -4,14 +4,15 @@ Every command lives in a module of this package, one per command group, and is
 registered here explicitly: :mod:`~microbeam.cli.model_cmd` (``model``, ``design``),
 :mod:`~microbeam.cli.simulate_cmd` (``simulate``, ``reproduce``),
 :mod:`~microbeam.cli.spinup_cmd` (``spinup``),
-:mod:`~microbeam.cli.robustness_cmd` (``robustness``, ``montecarlo``, ``spillover``, ``map``)
-and :mod:`~microbeam.cli.sweep_cmd` (``sweep``); :mod:`~microbeam.cli.common` holds the
-shared options and helpers.
+:mod:`~microbeam.cli.robustness_cmd` (``robustness``, ``montecarlo``, ``spillover``, ``map``),
+:mod:`~microbeam.cli.certify_cmd` (``certify``) and :mod:`~microbeam.cli.sweep_cmd` (``sweep``);
+:mod:`~microbeam.cli.common` holds the shared options and helpers.
 
 Exit status (docs/cli.md): 0 success; 1 an operating-system error while working (disk
 full, ...); 2 bad flags or input, including output paths that cannot be written, checked
 before any work starts (one line on stderr, no traceback); 3 controller gains that violate
-eq. (26); 4 a simulation that did not reach its horizon (diverged or out of steps); 130
+eq. (26); 4 a simulation that did not reach its horizon (diverged or out of steps); ``certify``: 0 proved,
+3 counterexample, 4 undecided; 130
 interrupted (Ctrl-C), with one line saying what was kept and how to go on.
 
 Help texts are printed without rich markup (``rich_markup_mode=None``), so units such as
@@ -26,6 +27,7 @@ from typing import Annotated
 import typer
 
 from microbeam import __version__
+from microbeam.cli.certify_cmd import certify_cmd
 from microbeam.cli.common import EXIT_INTERRUPTED, CliExitError, Command
 from microbeam.cli.implement_cmd import implement_cmd
 from microbeam.cli.model_cmd import design_cmd, model_cmd
@@ -57,6 +59,7 @@ COMMANDS = {
     "sweep": sweep_cmd,
     "tune": tune_cmd,
     "implement": implement_cmd,
+    "certify": certify_cmd,
 }
 
 app = typer.Typer(

@@ -22,6 +22,7 @@ from microbeam.figures.margins import plot_robustness, plot_stability_map
 from microbeam.figures.responses import plant_label, plot_figure4, plot_response, response_units
 from microbeam.figures.save import FIGURE_SUFFIXES, save_figure, save_figure_as
 from microbeam.figures.tradeoff import plot_certificate, plot_pareto
+from microbeam.figures.verdicts import plot_verdicts
 
 __all__ = [
     "FIGURE_SUFFIXES",
@@ -38,6 +39,7 @@ __all__ = [
     "plot_sampled_robustness",
     "plot_saturation_region",
     "plot_stability_map",
+    "plot_verdicts",
     "response_units",
     "save_figure",
     "save_figure_as",
