@@ -29,9 +29,13 @@ def _ball(x: Any) -> flint.arb:
 
 
 def _tighten(value: flint.arb, centre: flint.arb, grad: tuple, half: tuple) -> flint.arb:
+    if value.rad() == 0:  # exact (a constant): nothing to tighten
+        return value
     mv = centre
     for g, r in zip(grad, half, strict=True):
         mv = mv + g * flint.arb(0, r)
+    if mv.rad() >= value.rad():
+        return value
     try:
         return value.intersection(mv)
     except ValueError:  # disjoint enclosures cannot happen; keep the sound one if rounding says so

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from microbeam.batch import inverse
 from microbeam.certify.loop import BoxLoop
 from microbeam.certify.polynomials import bilinear, charpoly, routh_column
 from microbeam.certify.sampled import sampled_closed
@@ -33,7 +34,10 @@ from microbeam.implement.loop import digital_loop
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 
-__all__ = ["VERDICTS", "Certificate", "SubBox", "certify"]
+__all__ = ["ROUTH_MAX_ORDER", "VERDICTS", "Certificate", "SubBox", "certify"]
+
+#: Largest closed-loop order whose Routh column is tried after the Gershgorin discs (two modes).
+ROUTH_MAX_ORDER = 6
 
 #: The three outcomes, in the order of their exit statuses (0, 3, 4).
 VERDICTS = ("proved", "counterexample", "undecided")
@@ -132,6 +136,16 @@ def _routh(a, sampling: _Sampling | None) -> str:
         return "unknown"
 
 
+def _cayley_routh(f) -> str:
+    """Routh column of ``S = (F - I)(F + I)^-1`` (Cayley): S is Hurwitz if and only if F is Schur."""
+    n = f.shape[-1]
+    eye = np.eye(n, dtype=object)
+    try:
+        return _signs(routh_column(charpoly((f - eye) @ inverse(f + eye))))
+    except ZeroDivisionError:
+        return "unknown"
+
+
 def _proved(loop: BoxLoop, centre: tuple, half: tuple, sampling: _Sampling | None) -> bool:
     """Gershgorin discs after a similarity (spectrum), then the Routh column (continuous only)."""
     try:
@@ -140,7 +154,10 @@ def _proved(loop: BoxLoop, centre: tuple, half: tuple, sampling: _Sampling | Non
         return False
     if gershgorin_stable(a, half, discrete=sampling is not None):
         return True
-    return sampling is None and _routh(a, None) == "stable"
+    # the Routh column of an order-n polynomial costs O(n^4) Dual products: kept to small loops
+    if a.shape[-1] > ROUTH_MAX_ORDER:
+        return False
+    return (_routh(a, None) if sampling is None else _cayley_routh(a)) == "stable"
 
 
 def certify(
