@@ -36,6 +36,23 @@ def _part(a: np.ndarray, what: str, i: int = 0) -> flint.acb_mat:
     return flint.acb_mat([[get(x) for x in row] for row in a])
 
 
+def _modulus(b: flint.acb_mat, bc: flint.acb_mat, grads: list, i: int) -> flint.arb:
+    """``|B_ii|`` over the box, by the mean-value form of the modulus when it is tighter.
+
+    A sampled eigenvalue moves mostly along its circle as the device changes: the rectangular
+    ball of ``B_ii`` overestimates its modulus by about that motion, while
+    ``|z(X)| <= |z(m)| + sum_k r_k sup |Re(conj z dz/ddelta_k)| / |z|`` is second order in it.
+    """
+    z = b[i, i]
+    natural = abs(z)
+    if not natural > 0:
+        return natural
+    bound = abs(bc[i, i])
+    for g, h in grads:
+        bound = bound + abs((z.conjugate() * g[i, i]).real) / natural * flint.arb(0, h)
+    return bound if bound.upper() < natural.upper() else natural
+
+
 def gershgorin_stable(a: np.ndarray, half: tuple, *, discrete: bool) -> bool:
     """Whether every matrix of the box is proved Hurwitz (or Schur) stable by Gershgorin discs.
 
@@ -63,11 +80,13 @@ def gershgorin_stable(a: np.ndarray, half: tuple, *, discrete: bool) -> bool:
         vi = vc.inv()
     except ZeroDivisionError:
         return False
-    b = vi * centre * vc
-    for i, h in enumerate(half):
-        if h:
-            b = b + (vi * _part(a, "grad", i) * vc) * flint.acb(flint.arb(0, h))
+    bc = vi * centre * vc
+    grads = [(vi * _part(a, "grad", k) * vc, h) for k, h in enumerate(half) if h]
+    b = bc
+    for g, h in grads:
+        b = b + g * flint.acb(flint.arb(0, h))
     n = b.nrows()
+    modulus = [_modulus(b, bc, grads, i) for i in range(n)] if discrete else None
     absb = [[abs(b[i, j]) for j in range(n)] for i in range(n)]
     rows = [sum((absb[i][j] for j in range(n) if j != i), flint.arb(0)) for i in range(n)]
     radius = []
@@ -75,7 +94,7 @@ def gershgorin_stable(a: np.ndarray, half: tuple, *, discrete: bool) -> bool:
         found = None
         for t in _SCALINGS:
             r_i = rows[i] / t
-            inside = (abs(b[i, i]) + r_i < 1) if discrete else (b[i, i].real + r_i < 0)
+            inside = (modulus[i] + r_i < 1) if discrete else (b[i, i].real + r_i < 0)
             if not inside:
                 continue
             if all(abs(b[i, i] - b[k, k]) > r_i + rows[k] + (t - 1) * absb[k][i] for k in range(n) if k != i):
