@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +35,7 @@ from microbeam.implement.loop import digital_loop
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant, as_plant
 
-__all__ = ["ROUTH_MAX_ORDER", "VERDICTS", "Certificate", "SubBox", "certify"]
+__all__ = ["ROUTH_MAX_ORDER", "VERDICTS", "Certificate", "SubBox", "branch_and_bound", "certify"]
 
 #: Largest closed-loop order whose Routh column is tried after the Gershgorin discs (two modes).
 ROUTH_MAX_ORDER = 6
@@ -214,6 +215,44 @@ def certify(
         raise ParameterError(f"plant is a batch of {p.batch_shape} plants; certify one nominal plant.")
     t0 = time.perf_counter()
     loop = BoxLoop.build(p, controller, u.names)
+    return branch_and_bound(
+        u,
+        lambda centre, half: _proved(loop, centre, half, sampling),
+        lambda centre: _counterexample(p, controller, loop, u.names, centre, sampling),
+        max_depth=max_depth, max_boxes=max_boxes, started=t0,
+    )
+
+
+def branch_and_bound(
+    u: UncertaintySet,
+    prove: Callable[[tuple, tuple], bool],
+    refute: Callable[[tuple], dict | None],
+    *,
+    max_depth: int,
+    max_boxes: int,
+    started: float | None = None,
+) -> Certificate:
+    """Bisect the box until every leaf is proved, a counterexample is found or the budget is spent.
+
+    Parameters
+    ----------
+    u : UncertaintySet
+        The box.
+    prove : callable
+        ``prove(centre, half_widths) -> bool``: True only when stability is proved on the sub-box.
+    refute : callable
+        ``refute(point) -> dict or None``: a confirmed counterexample at the point, or None.
+    max_depth, max_boxes : int
+        Most bisections of one sub-box, most sub-boxes enclosed.
+    started : float, optional
+        ``time.perf_counter()`` at the start of the work (default: now).
+
+    Returns
+    -------
+    Certificate
+        The verdict and the leaves.
+    """
+    t0 = time.perf_counter() if started is None else started
     width0 = np.subtract(u.hi, u.lo)
     leaves: list[SubBox] = []
     queue = deque([(np.array(u.lo, dtype=float), np.array(u.hi, dtype=float), 0)])
@@ -224,10 +263,10 @@ def certify(
         depth = queue.popleft()[2]
         centre, half = tuple((lo + hi) / 2), tuple((hi - lo) / 2)
         evaluations += 1
-        if _proved(loop, centre, half, sampling):
+        if prove(centre, half):
             leaves.append(SubBox(tuple(lo), tuple(hi), "proved"))
             continue
-        counter = _counterexample(p, controller, loop, u.names, centre, sampling)
+        counter = refute(centre)
         if counter is not None:
             leaves.append(SubBox(tuple(lo), tuple(hi), "unstable"))
             break
