@@ -124,6 +124,8 @@ CASES: list[tuple[str, list[str]]] = [
     ("tune without the uncertainty set", ["tune"]),
     ("implement without a sample rate", ["implement"]),
     ("spinup with too many modes", ["spinup", "--omega-s", "10", "--t-ramp", "15", "--modes", "41"]),
+    ("certify: a delay without a sample rate", ["certify", "--uncertainty", "length=0.1", "--delay", "1e-7"]),
+    ("certify: a counterexample", ["certify", "--uncertainty", "length=-0.1:0.0"]),
 ]
 
 
