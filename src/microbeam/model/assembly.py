@@ -29,7 +29,7 @@ import numpy as np
 from microbeam.batch import Batched, scalar_or_array
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
-from microbeam.model.integrals import frozen
+from microbeam.model.integrals import ModalIntegrals, frozen
 from microbeam.model.kinetics import InertiaTerms, inertia_terms, mass_matrix_at, stiffness_at_rate
 from microbeam.model.params import TABLE1, Device
 from microbeam.model.spec import Clamp, Kinetics, ModelSpec, Nonlinearity, Theory, as_model_spec
@@ -105,7 +105,8 @@ class HubBeamModel(Batched):
     def from_device(cls, device: Device = TABLE1, spec: ModelSpec | int = DEFAULT_SPEC,
                     theory: Theory | str | None = None, *, n_modes: int | None = None,
                     kinetics: Kinetics | str | None = None, nonlinearity: Nonlinearity | str | None = None,
-                    clamp: Clamp | str | None = None) -> HubBeamModel:
+                    clamp: Clamp | str | None = None,
+                    integrals: ModalIntegrals | None = None) -> HubBeamModel:
         """Assemble the model of eqs. (1)–(4) for a device.
 
         Parameters
@@ -120,6 +121,9 @@ class HubBeamModel(Batched):
             The loose form of the signature before :class:`ModelSpec` (``from_device(device, 3,
             "classical", kinetics="full")``; an integer ``spec`` is N): each replaces the spec's field
             (:func:`~microbeam.model.spec.as_model_spec`).
+        integrals : ModalIntegrals, optional
+            The basis integrals to use instead of the clamp's own (:func:`basis_integrals`), e.g.
+            the same enclosed in balls with their quadrature error (:mod:`microbeam.certify`).
 
         Returns
         -------
@@ -134,7 +138,7 @@ class HubBeamModel(Batched):
         spec = as_model_spec(spec, theory, n_modes=n_modes, kinetics=kinetics, nonlinearity=nonlinearity,
                              clamp=clamp)
         n = spec.n_modes
-        ints = basis_integrals(device, n, spec.theory, spec.clamp)
+        ints = basis_integrals(device, n, spec.theory, spec.clamp) if integrals is None else integrals
         inertia = inertia_terms(device, n, spec.kinetics, integrals=ints)
         stiffness, quartic = elastic_tensors(device, n, spec.theory, spec.nonlinearity, integrals=ints)
         return cls(
