@@ -122,8 +122,7 @@ class HubBeamModel(Batched):
             "classical", kinetics="full")``; an integer ``spec`` is N): each replaces the spec's field
             (:func:`~microbeam.model.spec.as_model_spec`).
         integrals : ModalIntegrals, optional
-            The basis integrals to use instead of the clamp's own (:func:`basis_integrals`), e.g.
-            the same enclosed in balls with their quadrature error (:mod:`microbeam.certify`).
+            Basis integrals instead of the clamp's own, e.g. enclosed in balls (:mod:`microbeam.certify`).
 
         Returns
         -------
@@ -131,10 +130,8 @@ class HubBeamModel(Batched):
             The frozen model.
         """
         if not isinstance(device, Device):
-            raise ParameterError(
-                f"device must be a microbeam.Device, got {type(device).__name__}; "
-                f"build one with Device(length=..., ...) or load_config(...)."
-            )
+            raise ParameterError(f"device must be a microbeam.Device, got {type(device).__name__}; "
+                                 "build one with Device(length=..., ...) or load_config(...).")
         spec = as_model_spec(spec, theory, n_modes=n_modes, kinetics=kinetics, nonlinearity=nonlinearity,
                              clamp=clamp)
         n = spec.n_modes
