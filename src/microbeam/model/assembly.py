@@ -1,8 +1,7 @@
 """Rayleigh–Ritz model of the hub–microbeam system (eqs. 1–4, generalised to N modes).
 
-With ``w(x, t) = sum_r phi_r(x/L) q_r(t)`` (eq. 3) and the generalised
-coordinates ``q = (q_1, ..., q_N, q_theta)``, the kinetic energy of eq. (2)
-gives a *constant* mass matrix
+With ``w(x, t) = sum_r phi_r(x/L) q_r(t)`` (eq. 3) and ``q = (q_1, ..., q_N, q_theta)``,
+the kinetic energy of eq. (2) gives a *constant* mass matrix
 
     M_rs = rho A L delta_rs,           M_r,theta = rho A L^2 int_0^1 xi phi_r dxi,
     M_theta,theta = J_h + rho A L^3 / 3,
@@ -13,9 +12,8 @@ gives ``U = 1/2 q_f^T K q_f + sum Q_rstu q_r q_s q_t q_u`` with a symmetric
 
     M q'' + [K q_f + 4 Q(q_f, q_f, q_f); 0] = [0; tau],
 
-which for N = 1 is eq. (4) with ``K1 = K_11`` and ``K2 = -4 Q_1111`` (the
-stretching energy is positive, so the force hardens and K2 < 0 in eq. (4)'s
-sign convention ``K1 q_f - K2 q_f^3``).
+which for N = 1 is eq. (4) with ``K1 = K_11`` and ``K2 = -4 Q_1111`` (the stretching
+energy is positive, so the force hardens and K2 < 0 in eq. (4)'s ``K1 q_f - K2 q_f^3``).
 """
 
 from __future__ import annotations
