@@ -253,7 +253,7 @@ def run_sweep(
         # a scheduler is reached before the store is created, so a wrong address leaves nothing behind
         client = stack.enter_context(dask_client(None, scheduler)) if scheduler is not None else None
         repairs = remove_creation_leftovers(Path(store))
-        st, created = open_store(store, spec, resume=resume)
+        st, created = open_store(store, spec, resume=resume, hold_lock=True)
         stack.enter_context(st.lock())
         if not created:
             repairs += st.repair()

@@ -39,7 +39,11 @@ renamed onto it once its metadata and inputs are complete, so a half-created sto
 appears under the final name; the leftovers of killed creations are removed by the next run
 (:func:`~microbeam.sweep.store_integrity.remove_creation_leftovers`). While a sweep writes, it
 holds an exclusive ``flock`` on the store directory (released by the kernel if the process
-dies), so two sweeps cannot write to the same store at once. The guarantees assume a local
+dies), so two sweeps cannot write to the same store at once. The creator takes that lock on
+the temporary directory the moment it exists (under a short lock of the parent directory) and
+keeps it through the rename, so sweeps started together on a new path never see an unlocked
+store: one creates and runs it, the others are refused with a one-line message (or, arriving
+after it finished, find it complete). The guarantees assume a local
 POSIX file system (rename atomic, fsync honoured, flock honoured).
 """
 
@@ -50,7 +54,6 @@ import fcntl
 import json
 import os
 import shutil
-import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -68,9 +71,9 @@ from microbeam.sweep.store_integrity import (
     Repair,
     check_chunks,
     chunk_files,
-    creation_lock,
     digest,
     fsync_tree,
+    make_locked_creation_dir,
     restore_array_metadata,
     sync_files,
 )
@@ -96,10 +99,11 @@ class SweepStore:
         self.path = Path(path)
         self.spec = spec
         self._group = zarr.open_group(str(self.path), mode="r+")
+        self._lock_fd: int | None = None
 
     # ---------------------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: str | os.PathLike, spec: SweepSpec) -> SweepStore:
+    def create(cls, path: str | os.PathLike, spec: SweepSpec, *, hold_lock: bool = False) -> SweepStore:
         """Create a new store for ``spec`` at ``path`` (which must not exist).
 
         Parameters
@@ -108,6 +112,10 @@ class SweepStore:
             Store directory to create.
         spec : SweepSpec
             The sweep.
+        hold_lock : bool, optional
+            Keep the writer lock taken when the store's first byte was written, for the next
+            :meth:`lock` of the returned store (what a sweep does, so no other process can
+            lock the new store first). By default it is released on return.
 
         Returns
         -------
@@ -126,23 +134,31 @@ class SweepStore:
                 f"or choose a new --store path."
             )
         make_dirs_durable(dest.parent)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".creating", dir=dest.parent))
+        tmp, fd = make_locked_creation_dir(dest)  # locked from its first byte
         try:
-            with creation_lock(tmp):  # a later run removes this directory only if we die
-                initialise_store(tmp, spec)
-                fsync_tree(tmp)
-                try:
-                    os.rename(tmp, dest)  # atomic; fails if dest appeared meanwhile
-                except OSError:
-                    raise ConfigError(
-                        f"store {str(dest)!r} appeared while this sweep was creating it; pass --resume "
-                        f"or choose a new --store path."
-                    ) from None
-                fsync_path(dest.parent if str(dest.parent) else ".")
+            initialise_store(tmp, spec)
+            fsync_tree(tmp)
+            try:
+                os.rename(tmp, dest)  # atomic; fails if dest appeared meanwhile
+            except OSError:
+                raise ConfigError(
+                    f"store {str(dest)!r} was created by another sweep process while this one was "
+                    f"creating it; run again with --resume once that process is done, or choose a new "
+                    f"--store path."
+                ) from None
+            fsync_path(dest.parent if str(dest.parent) else ".")
+        except BaseException:
+            os.close(fd)
+            raise
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
-        return cls(dest, spec)
+        store = cls(dest, spec)
+        if hold_lock:
+            store._lock_fd = fd  # the creation lock is the store's writer lock (same inode)
+        else:
+            os.close(fd)
+        return store
 
     @classmethod
     def open(cls, path: str | os.PathLike, spec: SweepSpec | None = None) -> SweepStore:
@@ -295,7 +311,9 @@ class SweepStore:
         ConfigError
             If another process holds it.
         """
-        fd = os.open(self.path, os.O_RDONLY)
+        fd, self._lock_fd = self._lock_fd, None  # held since creation (see create)
+        if fd is None:
+            fd = os.open(self.path, os.O_RDONLY)
         try:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -322,7 +340,8 @@ class SweepStore:
         return xr.open_zarr(str(self.path))
 
 
-def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool) -> tuple[SweepStore, bool]:
+def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool,
+               hold_lock: bool = False) -> tuple[SweepStore, bool]:
     """Create the store, or open it to resume.
 
     Parameters
@@ -334,6 +353,9 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool) -> tup
     resume : bool
         Continue an existing store (required when ``path`` exists; without a store at
         ``path`` a new one is created).
+    hold_lock : bool, optional
+        A new store keeps its creation lock for its next :meth:`SweepStore.lock`
+        (:meth:`SweepStore.create`).
 
     Returns
     -------
@@ -356,7 +378,7 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool) -> tup
                 f"or choose a new --store path."
             )
         return SweepStore.open(p, spec), False
-    return SweepStore.create(p, spec), True
+    return SweepStore.create(p, spec, hold_lock=hold_lock), True
 
 
 # ------------------------------------------------------------------------------------------

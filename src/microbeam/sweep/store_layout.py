@@ -74,7 +74,8 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
     Parameters
     ----------
     path : Path
-        Directory of the new store (written in place; the caller renames it).
+        Empty directory of the new store (written in place, never re-made, so a lock held on
+        it stays valid; the caller renames it).
     spec : SweepSpec
         The sweep.
     """
@@ -96,7 +97,9 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
         "created_at": time.time(),
         "complete": False,
     }
-    root = zarr.open_group(str(path), mode="w", zarr_format=3, attributes=attrs)
+    # "w-", not "w": mode "w" deletes and re-makes the directory, a new inode that would lose the
+    # creator's flock (microbeam.sweep.store_integrity.make_locked_creation_dir)
+    root = zarr.open_group(str(path), mode="w-", zarr_format=3, attributes=attrs)
 
     def arr(
         name: str,
