@@ -26,10 +26,14 @@ line) naming the flag, the path, the rule and the fix.
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import glob
 import json
 import math
 import os
+import re
 import tempfile
+import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -44,6 +48,7 @@ __all__ = [
     "check_output_file",
     "fsync_path",
     "make_dirs_durable",
+    "remove_stale_temporaries",
     "to_jsonable",
     "write_json_atomic",
     "write_netcdf_atomic",
@@ -106,8 +111,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
     """
     dest = Path(path)
     make_dirs_durable(dest.parent)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-    os.close(fd)
+    remove_stale_temporaries(dest.parent, dest.name)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=_TMP_SUFFIX, dir=dest.parent)
+    # a POSIX record lock (not flock: HDF5 flocks the files it writes): released by the kernel
+    # when this process dies, so a later run knows the file is stale (remove_stale_temporaries)
+    fcntl.lockf(fd, fcntl.LOCK_EX)
     try:
         yield tmp
         umask = os.umask(0)
@@ -119,6 +127,63 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        os.close(fd)
+
+
+_TMP_SUFFIX = ".tmp"
+#: ``.NAME.<8 characters of mkstemp>.tmp``: the temporaries of :func:`atomic_path`.
+_TMP_NAME = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]{8}\.tmp$")
+#: A temporary younger than this [s] is never removed (its writer may not hold its lock yet).
+STALE_AFTER_S = 60.0
+
+
+def remove_stale_temporaries(directory: str | os.PathLike, name: str | None = None) -> list[Path]:
+    """Remove the temporaries that killed writers of :func:`atomic_path` left in ``directory``.
+
+    A temporary is stale when no process holds a POSIX record lock on it (a writer takes one
+    the moment the file exists; the kernel releases it when the writer dies, or when the
+    writer closes another descriptor of the file, which happens only at the end of a write)
+    and it is older than :data:`STALE_AFTER_S`, so a write in progress is never touched.
+
+    Parameters
+    ----------
+    directory : str or PathLike
+        The directory to clean (nothing happens if it does not exist).
+    name : str, optional
+        Only the temporaries of this destination file name (default: all of them).
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    d = Path(directory)
+    if not d.is_dir():
+        return []
+    removed = []
+    now = time.time()
+    pattern = f".{glob.escape(name)}.*{_TMP_SUFFIX}" if name is not None else f".*{_TMP_SUFFIX}"
+    for p in sorted(d.glob(pattern)):
+        m = _TMP_NAME.match(p.name)
+        if m is None or (name is not None and m.group("name") != name):
+            continue
+        try:
+            if now - p.lstat().st_mtime < STALE_AFTER_S or not p.is_file():
+                continue
+            fd = os.open(p, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            p.unlink()
+            removed.append(p)
+        except OSError:  # its writer is alive (EAGAIN / EACCES)
+            continue
+        finally:
+            os.close(fd)
+    if removed:
+        fsync_path(d)
+    return removed
 
 
 def _cannot_create_in(directory: Path) -> str | None:

@@ -24,6 +24,7 @@ apart from the independent outcomes.
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -42,11 +43,13 @@ from microbeam.paper.claims import figure2_run, figure3_run, figure4_claims, fig
 from microbeam.paper.measures import envelope_rate
 from microbeam.progress import progress_bar
 from microbeam.report.reproduction import write_report
+from microbeam.resultset import begin_result_set, finish_result_set
 from microbeam.simulate import initial_state
 
 __all__ = [
     "BASES",
     "FIG4_LENGTH_ERRORS",
+    "REPRODUCTION_MARKERS",
     "ReproduceSettings",
     "Reproduction",
     "envelope_rate",
@@ -61,6 +64,11 @@ __all__ = [
 FIG4_LENGTH_ERRORS = (-0.06, -0.07, -0.09)
 
 #: How a claim's verdict relates to the choices of the reproduction (``basis`` of a claim).
+log = logging.getLogger(__name__)
+#: Files of a reproduction that a person reads as "the run finished": removed before a new run
+#: writes anything, written last (with ``MANIFEST.json``, :mod:`microbeam.resultset`).
+REPRODUCTION_MARKERS = ("summary.json", "report.html")
+
 BASES = {
     "independent": "an outcome of this run that no choice of the reproduction forces",
     "calibrated": "holds because DEFAULT_GAINS were calibrated on it (docs/gains.md); a consistency "
@@ -207,7 +215,11 @@ def write_reproduction(result: Reproduction, out: str | Path, *,
                        on_write: Callable[[str], object] | None = None) -> dict:
     """Draw the figures; write them, the datasets, ``summary.json`` and ``report.html`` into ``out``.
 
-    Every file is written atomically and durably; ``report.html`` is
+    The directory is an all-or-nothing result set (:mod:`microbeam.resultset`): the previous
+    ``MANIFEST.json``, ``summary.json`` and ``report.html`` are removed first, ``MANIFEST.json``
+    (SHA-256 of every file) is written last, so a killed run never leaves a set that
+    :func:`~microbeam.resultset.check_result_set` takes for complete; stale temporaries of
+    killed writes are removed and logged. Every file is written atomically and durably; ``report.html`` is
     :func:`microbeam.report.reproduction.write_report`. Figures 2 and 3 share their units, as do the rows of
     Figure 4; the datasets are named after their figure and, for Figure 4, the signed length
     error (``figure4_-0.06.nc``).
@@ -230,6 +242,9 @@ def write_reproduction(result: Reproduction, out: str | Path, *,
 
     out = Path(out)
     make_dirs_durable(out)
+    stale = begin_result_set(out, REPRODUCTION_MARKERS)  # from here on `out` is visibly incomplete
+    for f in stale:
+        log.warning("removed %s, a temporary file left by a killed write", f)
     files: list[str] = []
 
     def done(paths: list[str]) -> None:
@@ -250,6 +265,7 @@ def write_reproduction(result: Reproduction, out: str | Path, *,
     write_report(summary, out / "report.html")
     if on_write is not None:
         on_write(str(out / "report.html"))
+    finish_result_set(out, [*files, out / "summary.json", out / "report.html"], kind="reproduce")
     return summary
 
 
