@@ -34,8 +34,8 @@ rp.write_reproduction(res, out, on_write=wrote)
 
 
 def _write(out: Path, t_end: float, kill_after: int) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-W", "ignore", "-c", WRITER, str(out), repr(t_end), str(kill_after)],
-                          capture_output=True, text=True, timeout=600)
+    argv = [sys.executable, "-W", "ignore", "-c", WRITER, str(out), repr(t_end), str(kill_after)]
+    return subprocess.run(argv, capture_output=True, text=True, timeout=600)
 
 
 @pytest.mark.slow
