@@ -66,6 +66,7 @@ from microbeam.errors import ConfigError, StoreMismatchError
 from microbeam.io import fsync_path, make_dirs_durable
 from microbeam.sweep.outputs import ChunkResult, output_variables
 from microbeam.sweep.spec.reader import SweepSpec, spec_from_canonical
+from microbeam.sweep.store_inputs import check_inputs, looks_like_store, rebuild_root
 from microbeam.sweep.store_integrity import (
     DIGESTS,
     Repair,
@@ -100,6 +101,7 @@ class SweepStore:
         self.spec = spec
         self._group = zarr.open_group(str(self.path), mode="r+")
         self._lock_fd: int | None = None
+        self._rebuilt: list[Repair] = []  # root metadata rebuilt by open_store (reported by repair)
 
     # ---------------------------------------------------------------------------------------
     @classmethod
@@ -210,7 +212,7 @@ class SweepStore:
 
     def done_chunks(self) -> np.ndarray:
         """``(n_chunks,)`` boolean mask of the committed chunks."""
-        return self.chunk_commits() > 0
+        return self.chunk_commits() == 1  # any other value is not a commit (repair rechecks it)
 
     def pending_chunks(self) -> list[int]:
         """Indices of the chunks not committed yet, ascending."""
@@ -263,25 +265,31 @@ class SweepStore:
     def repair(self) -> list[Repair]:
         """Check the store before a resume and repair what can be repaired (module docstring).
 
-        Missing array metadata is restored from the consolidated metadata; every chunk is read
-        back and compared with its commit record and digests: a damaged committed chunk is
-        marked pending (so exactly that chunk is recomputed), a complete uncommitted chunk is
-        re-committed. Call it while holding :meth:`lock`.
+        Missing array metadata is restored from the consolidated metadata; every input and
+        coordinate chunk is compared with the spec (:func:`~microbeam.sweep.store_inputs.check_inputs`:
+        a damaged one is rewritten and its sweep chunk recomputed); every chunk is read back
+        and compared with its commit record (exactly 1; any other byte is no commit) and digests:
+        a damaged committed chunk is marked pending (so exactly that chunk is recomputed), a
+        complete uncommitted chunk is re-committed. Call it while holding :meth:`lock`.
 
         Returns
         -------
         list of Repair
             What was found and done, one entry per chunk (or array) concerned.
         """
-        repairs = restore_array_metadata(self.path, self._group)
+        repairs = self._rebuilt + restore_array_metadata(self.path, self._group)
         if repairs:
             self._group = zarr.open_group(str(self.path), mode="r+")
+        inputs, recompute = check_inputs(self._group, self.spec, self.path)
         names = list(output_variables(self.spec))
         bounds = [self.spec.chunk_bounds(i) for i in range(self.spec.n_chunks)]
         found, _ = check_chunks(self._group, names, bounds)
+        found = [r for r in found if r.chunk not in recompute] + [
+            Repair(i, "recompute", "its inputs were damaged, so its outputs may be too") for i in recompute]
         for r in found:
             self._group["chunk_commits"][r.chunk] = 0 if r.action == "recompute" else 1
             sync_files(chunk_files(self._group, self.path, ["chunk_commits"], r.chunk), self.path)
+        found = inputs + found
         if any(r.action == "recompute" for r in found) and self._group.attrs.get("complete", False):
             self._group.attrs.update({"complete": False})
             self._sync_metadata()
@@ -377,7 +385,12 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool,
                 f"store {str(p)!r} already exists; pass --resume to continue the sweep stored there, "
                 f"or choose a new --store path."
             )
-        return SweepStore.open(p, spec), False
+        rebuilt = []
+        if p.is_dir() and not (p / "zarr.json").exists() and looks_like_store(p):
+            rebuilt = [rebuild_root(p, spec)]
+        st = SweepStore.open(p, spec)
+        st._rebuilt = rebuilt
+        return st, False
     return SweepStore.create(p, spec, hold_lock=hold_lock), True
 
 
@@ -392,6 +405,11 @@ def _read_attrs(p: Path) -> dict[str, Any]:
         f"{str(p)!r} exists but is not a microbeam sweep store; choose a new --store path "
         f"(or remove it if it is a leftover)."
     )
+    if p.is_dir() and not meta.exists() and looks_like_store(p):
+        raise ConfigError(
+            f"store {str(p)!r} has lost its root metadata (zarr.json); its results are intact: run the "
+            f"sweep again with --resume and the spec the store was created with to rebuild it."
+        )
     if not p.is_dir() or not meta.is_file():
         raise ConfigError(not_store)
     try:

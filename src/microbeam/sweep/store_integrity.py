@@ -71,7 +71,8 @@ class Repair:
     chunk : int or None
         The chunk concerned (``None``: the store as a whole).
     action : str
-        ``"recompute"``, ``"recommit"``, ``"restore-metadata"`` or ``"remove-leftover"``.
+        ``"recompute"``, ``"recommit"``, ``"restore-metadata"``, ``"remove-leftover"``,
+        ``"rewrite-input"`` or ``"rebuild-root"``.
     reason : str
         What was wrong.
     """
@@ -84,7 +85,8 @@ class Repair:
         """One sentence for the report."""
         what = {"recompute": "recomputed it", "recommit": "re-committed it without recomputing",
                 "restore-metadata": "restored it from the consolidated metadata",
-                "remove-leftover": "removed it"}[self.action]
+                "remove-leftover": "removed it", "rewrite-input": "rewrote it from the spec",
+                "rebuild-root": "rebuilt it from the spec of the resume"}[self.action]
         return (f"chunk {self.chunk}: {self.reason}; {what}" if self.chunk is not None
                 else f"{self.reason}; {what}")
 
@@ -362,6 +364,9 @@ def check_chunks(group: Any, names: list[str],
                 bad.setdefault(i, f"its digest record cannot be read ({why})")
             else:
                 digests[i] = d[0]
+    invalid = {i: int(commits[i]) for i in range(nc) if i not in bad and commits[i] not in (0, 1)}
+    for i in invalid:  # a garbage byte is no commit: the chunk counts as committed only if rechecked
+        commits[i] = 0
     candidates = [i for i in range(nc) if i not in bad and (commits[i] > 0 or (
         digests is not None and np.all(digests[i] >= 0)))]
     mismatch = _compare(group, names, bounds, candidates, digests)
@@ -374,8 +379,13 @@ def check_chunks(group: Any, names: list[str],
         elif commits[i] > 0:
             committed.append(i)
         elif i in candidates and i not in mismatch:
-            repairs.append(Repair(i, "recommit", "its commit record was missing but its outputs are complete "
-                                                 "and match their digests"))
+            lost = (f"its commit record held the invalid value {invalid[i]} (not 0 or 1)" if i in invalid
+                    else "its commit record was missing")
+            repairs.append(Repair(i, "recommit", f"{lost} but its outputs are complete and match their "
+                                                 f"digests"))
+        elif i in invalid:
+            repairs.append(Repair(i, "recompute", f"its commit record held the invalid value {invalid[i]} "
+                                                  f"(not 0 or 1)"))
     return repairs, committed
 
 

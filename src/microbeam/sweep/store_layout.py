@@ -19,7 +19,8 @@ from microbeam.integrate.status import Status
 from microbeam.sweep.outputs import output_variables, state_labels
 from microbeam.sweep.spec.reader import SweepSpec
 
-__all__ = ["READABLE_FORMATS", "STORE_FORMAT", "consolidate", "initialise_store", "input_attrs"]
+__all__ = ["READABLE_FORMATS", "STORE_FORMAT", "consolidate", "initialise_store", "input_attrs",
+           "root_attributes"]
 
 #: Version tag of the store layout (2: with ``chunk_digests``).
 STORE_FORMAT = "microbeam-sweep-store/2"
@@ -68,6 +69,38 @@ def input_attrs(spec: SweepSpec, name: str) -> dict[str, Any]:
     return {"units": d.unit, "long_name": long, "role": "input"}
 
 
+def root_attributes(spec: SweepSpec) -> dict[str, Any]:
+    """The group attributes of a new store for ``spec`` (the root ``zarr.json``).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+
+    Returns
+    -------
+    dict
+        Format, spec (hash, canonical JSON, text, source), sizes, labels, ``complete = False``.
+    """
+    return {
+        "format": STORE_FORMAT,
+        "title": "microbeam sweep",
+        "microbeam_version": __version__,
+        "spec_hash": spec.hash,
+        "spec_json": spec.canonical_json(),
+        "spec_text": spec.text,
+        "spec_source": spec.source,
+        "n_samples": spec.n_samples,
+        "chunk_size": spec.chunk_size,
+        "n_chunks": spec.n_chunks,
+        "state_labels": state_labels(spec.n_modes),
+        "status_codes": {str(code): label for code, label in Status.labels().items()},
+        "tolerance_units": "nondimensional (time 1/omega_1, deflection h, angle h/L)",
+        "created_at": time.time(),
+        "complete": False,
+    }
+
+
 def initialise_store(path: Path, spec: SweepSpec) -> None:
     """Write metadata, coordinates and inputs of a new store into ``path``.
 
@@ -80,23 +113,7 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
         The sweep.
     """
     n, cs, nc = spec.n_samples, spec.chunk_size, spec.n_chunks
-    attrs = {
-        "format": STORE_FORMAT,
-        "title": "microbeam sweep",
-        "microbeam_version": __version__,
-        "spec_hash": spec.hash,
-        "spec_json": spec.canonical_json(),
-        "spec_text": spec.text,
-        "spec_source": spec.source,
-        "n_samples": n,
-        "chunk_size": cs,
-        "n_chunks": nc,
-        "state_labels": state_labels(spec.n_modes),
-        "status_codes": {str(code): label for code, label in Status.labels().items()},
-        "tolerance_units": "nondimensional (time 1/omega_1, deflection h, angle h/L)",
-        "created_at": time.time(),
-        "complete": False,
-    }
+    attrs = root_attributes(spec)
     # "w-", not "w": mode "w" deletes and re-makes the directory, a new inode that would lose the
     # creator's flock (microbeam.sweep.store_integrity.make_locked_creation_dir)
     root = zarr.open_group(str(path), mode="w-", zarr_format=3, attributes=attrs)
