@@ -17,7 +17,32 @@ __all__ = [
     "ParameterError",
     "StoreMismatchError",
     "UnitError",
+    "short_repr",
 ]
+
+#: At most this many characters of a user's input are echoed in a message (issue 24).
+ECHO_LIMIT = 200
+
+
+def short_repr(value: object, limit: int = ECHO_LIMIT) -> str:
+    """``repr(value)``, cut to about ``limit`` characters for an error message.
+
+    Parameters
+    ----------
+    value : object
+        What the user wrote.
+    limit : int, optional
+        Characters kept.
+
+    Returns
+    -------
+    str
+        The repr, or its first ``limit`` characters followed by ``... (N characters)``.
+    """
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text)} characters)"
 
 
 class MicrobeamError(Exception):

@@ -104,6 +104,20 @@ def _flag_hint(exc) -> str:
 
 _ARGV: list[str] | None = None
 
+#: Flags that take an output path, with an example (``--out ''`` wrote into the current directory).
+_PATH_FLAGS = {"--out": "out", "--store": "results.zarr", "--plot": "plot.png", "--mat": "model.mat",
+               "--config": "device.toml", "--gains-file": "gains.json"}
+
+
+def _empty_path_flag(argv: list[str]) -> str | None:
+    """The first path flag given an empty value (``--out ''`` or ``--out=``), else ``None``."""
+    for i, tok in enumerate(argv):
+        flag, eq, value = tok.partition("=")
+        if flag in _PATH_FLAGS and ((eq and not value.strip()) or (
+                not eq and i + 1 < len(argv) and not argv[i + 1].strip())):
+            return flag
+    return None
+
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``microbeam`` console script."""
@@ -111,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     cmd = typer.main.get_command(app)
     args = sys.argv[1:] if argv is None else argv
     _ARGV = list(args)
+    empty = _empty_path_flag(_ARGV)
+    if empty is not None:
+        return _fail(2, f"error: {empty} '' is empty; give a path (an empty path would mean the current "
+                        f"directory), e.g. {empty} {_PATH_FLAGS[empty]}.")
     try:
         rv = cmd.main(args=args, prog_name="microbeam", standalone_mode=False)
     except click.exceptions.NoArgsIsHelpError as exc:

@@ -370,8 +370,9 @@ def scenario_model(config: Path | None, modes: int | None, theory: str | None, l
     device = sc.device
     if length_scale is not None:
         device = with_length_scale(device, th, length_scale)
-    kin = "paper" if design else check_kinetics(kinetics or sc.kinetics or "paper")
-    nl = check_nonlinearity(nonlinearity or sc.nonlinearity or "stretching")
+    # `is not None`, not `or`: an empty --kinetics '' / --nonlinearity '' is refused, not a default
+    kin = "paper" if design else check_kinetics(kinetics if kinetics is not None else sc.kinetics or "paper")
+    nl = check_nonlinearity(nonlinearity if nonlinearity is not None else sc.nonlinearity or "stretching")
     return HubBeamModel.from_device(device, n, th, kinetics=kin, nonlinearity=nl, clamp=sc.clamp or "natural")
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -66,10 +67,18 @@ def model_cmd(
     if hub_rate is not None and not math.isfinite(hub_rate):
         raise CliExitError(2, f"error: --hub-rate {hub_rate!r} must be a finite hub rate [rad/s], e.g. "
                               f"--hub-rate 3e4.")
+    if hub_rate is not None:
+        from microbeam.model.plausibility import check_hub_rate
+
+        check_hub_rate(load_config(config).device, hub_rate)
     n = check_n_modes(modes if modes is not None else (load_config(config).modes or 1))
     with working(not as_json and n >= _SLOW_MODES, f"assembling the {n}-mode model"):
         model = scenario_model(config, n, theory, length_scale, kinetics=kinetics, nonlinearity=nonlinearity)
     summary = model.summary(hub_rate)
+    if hub_rate is not None and model.kinetics == "paper":
+        sys.stderr.write("microbeam: note: --hub-rate has no effect with kinetics 'paper' (eq. 2 has no "
+                         "centrifugal stiffening, so the frequencies do not depend on the hub rate); use "
+                         "--kinetics conventional or full to see them change.\n")
     if mat is not None:
         from microbeam.export.doors import write_model_mat
 
@@ -123,6 +132,11 @@ def design_cmd(
 
     model = scenario_model(config, 1, None, None, nonlinearity=design_nonlinearity, design=True)
     gains = gains_from_cli(model, a, eps, omega, si, gains_file)
+    a1, a2, a3 = (float(x) for x in gains.abar)
+    if a1 * a3 - a2**2 == 0.0 or a1 == a2 == 0.0:  # eq. (26) needs them; the Hessian divides by them
+        raise CliExitError(2, f"error: --a gives abar = ({a1:g}, {a2:g}, {a3:g}), for which a1 a3 - a2^2 = 0 "
+                              f"(or a1 = a2 = 0): the shaped inertia of eq. (10) is singular and eq. (26) "
+                              f"cannot be checked; choose gains with a1 a3 != a2^2, e.g. --a 1 1.9 4.")
     chk = check_gains(model, gains)
     ctrl = design_controlled_lagrangian(model, gains, check=False)
     lin = linearize(model, ctrl)

@@ -244,7 +244,7 @@ def load_gains_file(path) -> Gains:
     """
     import json
 
-    from microbeam.errors import ConfigError
+    from microbeam.errors import ConfigError, short_repr
     from microbeam.model.scenario import read_text_file
 
     text = read_text_file(path, "Gains file", "check the path passed to --gains-file")
@@ -252,6 +252,9 @@ def load_gains_file(path) -> Gains:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ConfigError(f"Gains file {str(path)!r} is not valid JSON: {exc}.") from None
+    except RecursionError:
+        raise ConfigError(f"Gains file {str(path)!r} is nested too deeply to be a gains file; it must hold "
+                          f"{{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}}.") from None
     if isinstance(data, dict) and isinstance(data.get("gains"), dict):
         data = data["gains"]
     keys = {"abar", "epsbar", "omegabar"}
@@ -260,8 +263,19 @@ def load_gains_file(path) -> Gains:
             f"Gains file {str(path)!r} must hold {{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}} "
             f"(or an object with such a 'gains' entry, as `microbeam tune --json` prints)."
         )
+    abar = data["abar"]
+    if not isinstance(abar, list) or len(abar) != 3 or not all(
+            isinstance(a, int | float) and not isinstance(a, bool) for a in abar):
+        raise ConfigError(
+            f"Gains file {str(path)!r}: 'abar' = {short_repr(abar)} must be a list of three numbers "
+            f"[a1, a2, a3]."
+        )
+    for key in ("epsbar", "omegabar"):
+        if not isinstance(data[key], int | float) or isinstance(data[key], bool):
+            raise ConfigError(f"Gains file {str(path)!r}: {key!r} = {short_repr(data[key])} must be a "
+                              f"number.")
     try:
-        return Gains(abar=tuple(data["abar"]), epsbar=data["epsbar"], omegabar=data["omegabar"])
+        return Gains(abar=tuple(abar), epsbar=data["epsbar"], omegabar=data["omegabar"])
     except (ParameterError, TypeError) as exc:
         raise ConfigError(f"Gains file {str(path)!r}: {exc}") from None
 

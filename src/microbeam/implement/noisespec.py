@@ -170,9 +170,13 @@ class NoiseSpec:
                     f"noise spec item {item!r}: {value.strip()!r} is not a number."
                 ) from None
             field_ = _KEYS[key]
+            if not math.isfinite(num):
+                raise ParameterError(f"noise spec item {item!r}: {value.strip()!r} is not finite; give a "
+                                     f"finite number.")
             if field_.endswith("_bits"):
-                if num != int(num):
-                    raise ParameterError(f"noise spec item {item!r}: bits must be a whole number.")
+                if num != int(num) or num < 0:
+                    raise ParameterError(f"noise spec item {item!r}: bits must be a whole number >= 0 "
+                                         f"({key}=0: no quantisation), e.g. {key}=18.")
                 num = int(num) if num > 0 else None
             out = replace(out, **{field_: num})
         return out

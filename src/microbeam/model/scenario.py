@@ -31,10 +31,11 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from microbeam.errors import ConfigError, ParameterError, UnitError
+from microbeam.errors import ConfigError, ParameterError, UnitError, short_repr
 from microbeam.model.basis import CLAMPS
 from microbeam.model.kinetics import KINETICS
 from microbeam.model.params import TABLE1, Device
+from microbeam.model.plausibility import check_plausible_device
 from microbeam.model.theories import NONLINEARITIES, THEORIES
 
 __all__ = ["Scenario", "load_config", "parse_quantity", "read_text_file", "scenario_from_dict"]
@@ -71,6 +72,9 @@ def parse_quantity(text: str | float | int, unit: str, *, key: str = "value") ->
     """
     if isinstance(text, bool):
         raise UnitError(f"{key} = {text!r} is a boolean; give a quantity such as '1 {unit}'.")
+    if isinstance(text, str) and len(text) > _MAX_QUANTITY_CHARS:
+        raise UnitError(f"{key} = {text[:20]!r}... is {len(text)} characters long, not a quantity; "
+                        f"write it like '1.5 {unit}'.")
     if isinstance(text, int | float):
         value = float(text)
     elif isinstance(text, str):
@@ -87,7 +91,7 @@ def parse_quantity(text: str | float | int, unit: str, *, key: str = "value") ->
             q = ureg.Quantity(text)
         except Exception as exc:  # pint's parser also leaks AssertionError, TokenError, ...
             raise UnitError(
-                f"{key} = {text!r} is not a quantity pint understands ({exc!r}); "
+                f"{key} = {text!r} is not a quantity pint understands ({short_repr(exc, 80)}); "
                 f"write it like '1.5 {unit}'."
             ) from None
         if isinstance(q, int | float):
@@ -104,8 +108,12 @@ def parse_quantity(text: str | float | int, unit: str, *, key: str = "value") ->
     else:
         raise UnitError(f"{key} = {text!r} must be a string with units or a number.")
     if not math.isfinite(value):
-        raise UnitError(f"{key} = {text!r} is not finite; give a finite quantity.")
+        raise UnitError(f"{key} = {short_repr(text, 40)} is not finite; give a finite quantity.")
     return value
+
+
+#: A quantity longer than this is refused before pint parses it (a 5 MB number hung pint).
+_MAX_QUANTITY_CHARS = 100
 
 
 @dataclass(frozen=True)
@@ -168,11 +176,40 @@ def load_config(path: str | Path | None) -> Scenario:
     if path is None:
         return Scenario(device=TABLE1)
     text = read_text_file(path, "Config file", "check the path passed to --config")
+    return scenario_from_dict(parse_toml(text, f"Config file {str(path)!r}"), source=str(path))
+
+
+def parse_toml(text: str, what: str) -> dict[str, Any]:
+    """Parse a TOML document, turning every failure into one :class:`ConfigError` line.
+
+    Parameters
+    ----------
+    text : str
+        The document.
+    what : str
+        What it is, for the message (e.g. ``"Config file 'a.toml'"``).
+
+    Returns
+    -------
+    dict
+        The tables.
+
+    Raises
+    ------
+    ConfigError
+        Invalid TOML, nesting deeper than Python's recursion limit, an integer of more than
+        4300 digits.
+    """
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"Config file {str(path)!r} is not valid TOML: {exc}.") from None
-    return scenario_from_dict(data, source=str(path))
+        raise ConfigError(f"{what} is not valid TOML: {exc}.") from None
+    except RecursionError:
+        raise ConfigError(f"{what} nests arrays or tables too deeply to be read; a scenario or sweep spec "
+                          f"needs at most a few levels.") from None
+    except ValueError as exc:  # an integer beyond Python's limit of digits
+        raise ConfigError(f"{what} holds a number that cannot be read ({short_repr(str(exc), 80)}); "
+                          f"write numbers with at most a few dozen digits.") from None
 
 
 def read_text_file(path: str | Path, what: str, hint: str) -> str:
@@ -238,6 +275,7 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scena
         values[key] = value
     try:
         device = TABLE1.replace(**values)
+        check_plausible_device(device)
     except ParameterError as exc:
         raise UnitError(f"{source}: {exc}") from None
     model = data.get("model", {})

@@ -55,6 +55,7 @@ the classical theory are the clamped-free modes the exact eigenfunctions of the 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -260,6 +261,13 @@ def with_length_scale(device: Device, theory: str, length_scale: float) -> Devic
         The modified device.
     """
     check_theory(theory)
+    limit = _MAX_LENGTH_SCALE_RATIO * float(device.length)
+    if not math.isfinite(length_scale) or length_scale > limit:
+        raise ParameterError(
+            f"length_scale = {length_scale!r} m is beyond {_MAX_LENGTH_SCALE_RATIO:g} times the beam length "
+            f"({limit:g} m); a material length scale is of the order of the thickness (the paper: "
+            f"17.6 um), so give it in metres, e.g. 1e-6."
+        )
     if theory == "classical":
         if length_scale != 0.0:
             raise ParameterError(
@@ -270,6 +278,10 @@ def with_length_scale(device: Device, theory: str, length_scale: float) -> Devic
     if theory == "strain-gradient":
         return device.replace(l0=length_scale, l1=length_scale, l2=length_scale)
     return device.replace(length_scale=length_scale)
+
+
+#: A material length scale beyond this many beam lengths is refused (it overflowed at 1e308 m).
+_MAX_LENGTH_SCALE_RATIO = 100.0
 
 
 @filldoc

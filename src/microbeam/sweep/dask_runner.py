@@ -8,12 +8,13 @@ bind random ports on 127.0.0.1, so a busy port 8787 (or any other) never matters
 from __future__ import annotations
 
 import logging
+import os
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from microbeam.errors import ConfigError
+from microbeam.errors import ConfigError, short_repr
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import ChunkResult
 from microbeam.sweep.spec.reader import SweepSpec
@@ -54,15 +55,40 @@ def parse_cluster(text: str) -> int:
     Raises
     ------
     ConfigError
-        If ``text`` is not ``local:N`` with an integer N >= 1.
+        If ``text`` is not ``local:N`` with an integer N >= 1, or N exceeds
+        :func:`max_local_workers`.
     """
     kind, _, num = str(text).partition(":")
     if kind != "local" or not num.isdigit() or int(num) < 1:
         raise ConfigError(
-            f"--cluster {text!r} is not understood; write local:N with N >= 1 worker processes "
+            f"--cluster {short_repr(text)} is not understood; write local:N with N >= 1 worker processes "
             f"(e.g. --cluster local:2), or use --scheduler ADDRESS for a running Dask scheduler."
         )
+    limit = max_local_workers()
+    if int(num) > limit:
+        raise ConfigError(
+            f"--cluster local:{int(num)} asks for more worker processes than this machine can hold "
+            f"({limit}: 4 per core, 0.5 GB of memory each); give local:N with N <= {limit}, or use "
+            f"--scheduler ADDRESS for a larger cluster."
+        )
     return int(num)
+
+
+def max_local_workers() -> int:
+    """Most worker processes of ``--cluster local:N``: 4 per core, and 0.5 GB of memory each.
+
+    Returns
+    -------
+    int
+        ``min(4 cores, memory / 0.5 GB)``, at least 1 (cores: those this process may run on).
+    """
+    from microbeam.sweep.size import machine_memory
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(4 * cores, machine_memory() // (512 << 20)))
 
 
 def worker_task(spec: SweepSpec, chunk: int) -> ChunkResult:

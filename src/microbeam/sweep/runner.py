@@ -39,6 +39,7 @@ from microbeam.progress import progress_bar
 from microbeam.sweep.dask_runner import dask_client, evaluate_distributed, parse_cluster
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import ChunkResult
+from microbeam.sweep.size import check_sweep_size
 from microbeam.sweep.spec.reader import SweepSpec
 from microbeam.sweep.store import SweepStore, open_store
 from microbeam.sweep.store_integrity import Repair, remove_creation_leftovers
@@ -248,6 +249,7 @@ def run_sweep(
             f"combined with --cluster/--scheduler (each Dask worker uses one thread); drop --workers."
         )
     workers = _check_workers(workers)
+    check_sweep_size(spec, store)  # chunk count, memory of a chunk, disk of the store: before any work
     t0 = time.perf_counter()
     with ExitStack() as stack:
         # a scheduler is reached before the store is created, so a wrong address leaves nothing behind

@@ -100,6 +100,10 @@ def spec_from_toml(text: str, *, source: str = "<string>") -> SweepSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax.") from None
+    except (RecursionError, ValueError):  # nesting beyond the recursion limit, a 5 MB integer
+        from microbeam.model.scenario import parse_toml
+
+        data = parse_toml(text, source)  # raises its one-line ConfigError
     return spec_from_dict(data, source=source, text=text)
 
 
