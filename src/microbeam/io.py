@@ -26,12 +26,14 @@ line) naming the flag, the path, the rule and the fix.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import glob
 import json
 import math
 import os
 import re
+import shutil
 import tempfile
 import time
 from collections.abc import Iterator, Sequence
@@ -339,6 +341,26 @@ def write_netcdf_atomic(ds, path: str | os.PathLike) -> None:
         The dataset.
     path : str or PathLike
         Destination.
+
+    Raises
+    ------
+    OSError
+        ``ENOSPC`` if the dataset cannot fit on the disk (checked first) or the disk filled
+        up while writing (netCDF's "HDF error"), ``EIO`` for another failure of the library;
+        the temporary file is removed.
     """
-    with atomic_path(path) as tmp:
-        ds.to_netcdf(tmp)
+    dest = Path(path)
+    parent = dest.parent if str(dest.parent) else Path(".")
+    make_dirs_durable(parent)
+    need, free = int(ds.nbytes), shutil.disk_usage(parent).free
+    if need > free:
+        raise OSError(errno.ENOSPC, f"no space left on the device for {str(dest)!r} (about {need} bytes "
+                                    f"needed, {free} free)")
+    with atomic_path(dest) as tmp:
+        try:
+            ds.to_netcdf(tmp)
+        except RuntimeError as exc:  # netCDF/HDF5 report a full disk as "NetCDF: HDF error"
+            full = shutil.disk_usage(parent).free < max(need, 1 << 20)
+            raise OSError(errno.ENOSPC if full else errno.EIO,
+                          f"{'no space left on the device' if full else 'the netCDF library failed'} "
+                          f"while writing {str(dest)!r} ({exc})") from None

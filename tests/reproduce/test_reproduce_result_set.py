@@ -106,3 +106,29 @@ def test_stale_temporaries_are_removed_and_live_ones_kept(tmp_path) -> None:
     with atomic_path(tmp_path / "figure4.nc") as tmp:  # a write of the same name leaves young alone
         Path(tmp).write_text("complete")
     assert young.exists() and (tmp_path / "figure4.nc").read_text() == "complete"
+
+
+def test_a_full_disk_during_a_netcdf_write_is_one_os_error(tmp_path, monkeypatch) -> None:
+    import errno
+    import shutil
+
+    import numpy as np
+    import xarray as xr
+
+    from microbeam.io import write_netcdf_atomic
+
+    ds = xr.Dataset({"a": ("x", np.arange(1000.0))})
+    usage = shutil.disk_usage(tmp_path)
+
+    def full(*_args, **_kw):  # the disk fills up while HDF5 writes
+        monkeypatch.setattr(shutil, "disk_usage", lambda _p: usage._replace(free=0))
+        raise RuntimeError("NetCDF: HDF error")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", full)
+    with pytest.raises(OSError) as info:
+        write_netcdf_atomic(ds, tmp_path / "f.nc")
+    assert info.value.errno == errno.ENOSPC and "no space left on the device while writing" in str(info.value)
+    assert list(tmp_path.iterdir()) == []  # no temporary left
+    with pytest.raises(OSError) as info:  # and the next write is refused before it starts
+        write_netcdf_atomic(ds, tmp_path / "g.nc")
+    assert "about 8000 bytes needed, 0 free" in str(info.value)

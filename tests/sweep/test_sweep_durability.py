@@ -55,7 +55,7 @@ def commit_mtimes(store: Path) -> dict[int, int]:
 def assert_matches_fresh_evaluation(store: Path, spec_path: Path) -> None:
     spec = load_spec(spec_path)
     ds = xr.open_zarr(store)
-    assert ds.attrs["complete"] is True
+    assert ds.attrs["complete"] == 1
     np.testing.assert_array_equal(ds["chunk_commits"].values, np.ones(spec.n_chunks))
     for i in range(spec.n_chunks):
         ref = evaluate_chunk(spec, i)

@@ -79,7 +79,7 @@ def _check_interrupted_then_resume(tmp_path: Path, spec: Path, extra: list[str])
                            text=True, env=dict(os.environ, NUMBA_NUM_THREADS="1"))
     assert again.returncode == 0, again.stderr
     ds = xr.open_zarr(store)
-    assert ds.attrs["complete"] is True
+    assert ds.attrs["complete"] == 1
     np.testing.assert_array_equal(ds["evaluated_index"].values, np.arange(spec.n_samples))
     for i in (0, spec.n_chunks - 1):  # one chunk from before the interrupt, one computed after it
         ref = evaluate_chunk(spec, i)

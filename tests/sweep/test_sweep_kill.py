@@ -94,7 +94,7 @@ def test_sigkilled_sweep_resumes_exactly_once(tmp_path, interruptible_spec) -> N
     ds = xr.open_zarr(store)
     np.testing.assert_array_equal(ds["chunk_commits"].values, np.ones(spec.n_chunks))
     np.testing.assert_array_equal(ds["evaluated_index"].values, np.arange(spec.n_samples))  # each once
-    assert ds.attrs["complete"] is True and ds.attrs["spec_hash"] == spec.hash
+    assert ds.attrs["complete"] == 1 and ds.attrs["spec_hash"] == spec.hash
     assert np.all(ds["status"].values >= -1) and np.all(ds["n_accepted"].values[ds["status"].values == 0] > 0)
     # a chunk finished before the kill and one computed after it equal a fresh evaluation
     for i in (min(before), max(set(range(spec.n_chunks)) - set(before))):

@@ -54,7 +54,7 @@ def _alter(f: Path) -> None:
 def assert_matches_fresh_evaluation(store: Path, spec_path: Path) -> None:
     spec = load_spec(spec_path)
     with xr.open_zarr(store) as ds:
-        assert ds.attrs["complete"] is True
+        assert ds.attrs["complete"] == 1
         np.testing.assert_array_equal(ds["chunk_commits"].values, np.ones(spec.n_chunks))
         for i in range(spec.n_chunks):
             ref = evaluate_chunk(spec, i)

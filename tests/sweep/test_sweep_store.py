@@ -101,7 +101,7 @@ def test_round_trip_through_xarray(tmp_path, spec, reference) -> None:
     assert set(output_variables(spec)) <= set(ds.data_vars)
     assert ds["q_f_peak"].attrs["units"] == "m" and ds["tau_peak"].attrs["units"] == "N m"
     assert ds["d_length"].attrs["role"] == "input" and "both" in ds["d_length"].attrs["long_name"]
-    assert ds.attrs["spec_hash"] == spec.hash and ds.attrs["complete"] is True
+    assert ds.attrs["spec_hash"] == spec.hash and ds.attrs["complete"] == 1
     assert ds.attrs["spec_text"] == SPEC
     assert spec_from_canonical(json.loads(ds.attrs["spec_json"])).hash == spec.hash
     assert SweepStore.open(path).spec.hash == spec.hash  # spec rebuilt from the store
@@ -153,7 +153,7 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path, spec, reference
     np.testing.assert_array_equal(ds["chunk_commits"].values, np.ones(spec.n_chunks))
     np.testing.assert_array_equal(ds["evaluated_index"].values, np.arange(spec.n_samples))
     assert_matches_reference(ds, spec, reference)
-    assert ds.attrs["complete"] is True
+    assert ds.attrs["complete"] == 1
     # resuming a complete store computes nothing
     evaluated.clear()
     rep2 = runner.run_sweep(spec, path, resume=True, progress=False)

@@ -42,7 +42,8 @@ from microbeam.sweep.outputs import ChunkResult
 from microbeam.sweep.size import check_sweep_size
 from microbeam.sweep.spec.reader import SweepSpec
 from microbeam.sweep.store import SweepStore, open_store
-from microbeam.sweep.store_integrity import Repair, remove_creation_leftovers
+from microbeam.sweep.store_integrity import Repair
+from microbeam.sweep.store_locks import remove_creation_leftovers
 
 __all__ = ["SweepInterrupted", "SweepReport", "parse_cluster", "run_sweep"]
 

@@ -37,13 +37,12 @@ every sample exactly once (``evaluated_index == sample``).
 The store itself is created in a temporary directory beside the final path, fsynced and
 renamed onto it once its metadata and inputs are complete, so a half-created store never
 appears under the final name; the leftovers of killed creations are removed by the next run
-(:func:`~microbeam.sweep.store_integrity.remove_creation_leftovers`). While a sweep writes, it
+(:func:`~microbeam.sweep.store_locks.remove_creation_leftovers`). While a sweep writes, it
 holds an exclusive ``flock`` on the store directory (released by the kernel if the process
 dies), so two sweeps cannot write to the same store at once. The creator takes that lock on
 the temporary directory the moment it exists (under a short lock of the parent directory) and
 keeps it through the rename, so sweeps started together on a new path never see an unlocked
-store: one creates and runs it, the others are refused with a one-line message (or, arriving
-after it finished, find it complete). The guarantees assume a local
+store: one creates and runs it, the others are refused in one line (or find it complete). The guarantees assume a local
 POSIX file system (rename atomic, fsync honoured, flock honoured).
 """
 
@@ -66,7 +65,7 @@ from microbeam.errors import ConfigError, StoreMismatchError
 from microbeam.io import fsync_path, make_dirs_durable
 from microbeam.sweep.outputs import ChunkResult, output_variables
 from microbeam.sweep.spec.reader import SweepSpec, spec_from_canonical
-from microbeam.sweep.store_inputs import check_inputs, looks_like_store, rebuild_root
+from microbeam.sweep.store_inputs import check_inputs, rebuild_root
 from microbeam.sweep.store_integrity import (
     DIGESTS,
     Repair,
@@ -74,11 +73,18 @@ from microbeam.sweep.store_integrity import (
     chunk_files,
     digest,
     fsync_tree,
-    make_locked_creation_dir,
     restore_array_metadata,
     sync_files,
 )
-from microbeam.sweep.store_layout import READABLE_FORMATS, STORE_FORMAT, consolidate, initialise_store
+from microbeam.sweep.store_layout import (
+    STORE_FORMAT,
+    consolidate,
+    initialise_store,
+    looks_like_store,
+    read_store_attrs,
+    spec_diff,
+)
+from microbeam.sweep.store_locks import make_locked_creation_dir
 
 __all__ = ["STORE_FORMAT", "SweepStore", "open_store"]
 
@@ -187,12 +193,12 @@ class SweepStore:
             If ``spec`` differs from the stored spec.
         """
         p = Path(path)
-        attrs = _read_attrs(p)
+        attrs = read_store_attrs(p)
         stored = json.loads(attrs["spec_json"])
         if spec is None:
             spec = spec_from_canonical(stored, source=str(p), text=attrs.get("spec_text", ""))
         if spec.hash != attrs["spec_hash"]:
-            diff = _diff(stored, spec.to_dict())
+            diff = spec_diff(stored, spec.to_dict())
             raise StoreMismatchError(
                 f"store {str(p)!r} holds the sweep with spec hash {attrs['spec_hash'][:12]} but the "
                 f"given spec has hash {spec.hash[:12]} (they differ in {', '.join(diff) or 'formatting'}); "
@@ -291,7 +297,7 @@ class SweepStore:
             sync_files(chunk_files(self._group, self.path, ["chunk_commits"], r.chunk), self.path)
         found = inputs + found
         if any(r.action == "recompute" for r in found) and self._group.attrs.get("complete", False):
-            self._group.attrs.update({"complete": False})
+            self._group.attrs.update({"complete": 0})
             self._sync_metadata()
         return repairs + found
 
@@ -305,7 +311,7 @@ class SweepStore:
         if not self.complete:
             return
         if not self._group.attrs.get("complete", False):
-            self._group.attrs.update({"complete": True, "completed_at": time.time()})
+            self._group.attrs.update({"complete": 1, "completed_at": time.time()})
             self._sync_metadata()
 
     @contextlib.contextmanager
@@ -380,7 +386,7 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool,
     p = Path(path)
     if p.exists():
         if not resume:
-            _read_attrs(p)  # a non-store path gets its own message
+            read_store_attrs(p)  # a non-store path gets its own message
             raise ConfigError(
                 f"store {str(p)!r} already exists; pass --resume to continue the sweep stored there, "
                 f"or choose a new --store path."
@@ -392,40 +398,3 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool,
         st._rebuilt = rebuilt
         return st, False
     return SweepStore.create(p, spec, hold_lock=hold_lock), True
-
-
-# ------------------------------------------------------------------------------------------
-# helpers
-# ------------------------------------------------------------------------------------------
-
-
-def _read_attrs(p: Path) -> dict[str, Any]:
-    meta = p / "zarr.json"
-    not_store = (
-        f"{str(p)!r} exists but is not a microbeam sweep store; choose a new --store path "
-        f"(or remove it if it is a leftover)."
-    )
-    if p.is_dir() and not meta.exists() and looks_like_store(p):
-        raise ConfigError(
-            f"store {str(p)!r} has lost its root metadata (zarr.json); its results are intact: run the "
-            f"sweep again with --resume and the spec the store was created with to rebuild it."
-        )
-    if not p.is_dir() or not meta.is_file():
-        raise ConfigError(not_store)
-    try:
-        attrs = json.loads(meta.read_text(encoding="utf-8")).get("attributes", {})
-    except (OSError, ValueError):
-        raise ConfigError(not_store) from None
-    if attrs.get("format") not in READABLE_FORMATS or "spec_hash" not in attrs or "spec_json" not in attrs:
-        raise ConfigError(not_store)
-    return attrs
-
-
-def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
-    """Dotted keys at which two canonical specs differ."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        out: list[str] = []
-        for k in sorted(set(a) | set(b)):
-            out += _diff(a.get(k), b.get(k), f"{prefix}{k}.")
-        return out
-    return [] if a == b else [prefix.rstrip(".")]

@@ -24,8 +24,9 @@ from microbeam.errors import ConfigError
 from microbeam.sweep.outputs import output_variables
 from microbeam.sweep.spec.reader import SweepSpec
 from microbeam.sweep.store_integrity import Repair, sync_files
+from microbeam.sweep.store_layout import consolidate, root_attributes
 
-__all__ = ["check_inputs", "looks_like_store", "rebuild_root"]
+__all__ = ["check_inputs", "rebuild_root"]
 
 _BLOCK = 200_000  # samples compared at once
 
@@ -83,7 +84,7 @@ def check_inputs(group: Any, spec: SweepSpec, path: Path) -> tuple[list[Repair],
     -------
     repairs : list of Repair
         ``rewrite-input`` per damaged sweep chunk (its outputs are recomputed), or per
-        damaged ``chunk_start`` / ``coarse_fraction`` array.
+        damaged ``chunk_start`` / ``coarse_fraction`` / ``state`` array.
     recompute : list of int
         The sweep chunks whose outputs must be recomputed.
     """
@@ -100,28 +101,14 @@ def check_inputs(group: Any, spec: SweepSpec, path: Path) -> tuple[list[Repair],
     fixed = {"chunk_start": np.arange(spec.n_chunks, dtype=np.int64) * spec.chunk_size}
     if spec.coarse_points:
         fixed["coarse_fraction"] = np.linspace(0.0, 1.0, spec.coarse_points)
+    if "state" in group:  # stores of microbeam 0.3 and later
+        fixed["state"] = np.arange(2 * (spec.n_modes + 1), dtype=np.int64)
     for name, values in fixed.items():
         if not _same(_read(group[name], 0, len(values)), values):
             group[name][:] = values
             sync_files([path / name / group[name].metadata.encode_chunk_key((0,))], path)
             repairs.append(Repair(None, "rewrite-input", f"coordinate {name!r} differed from the spec"))
     return repairs, sorted(bad)
-
-
-def looks_like_store(path: Path) -> bool:
-    """Whether ``path`` holds the arrays of a sweep store (with or without its root ``zarr.json``).
-
-    Parameters
-    ----------
-    path : Path
-        A directory.
-
-    Returns
-    -------
-    bool
-        ``chunk_commits``, ``chunk_start`` and ``sample`` array metadata exist.
-    """
-    return all((path / n / "zarr.json").is_file() for n in ("chunk_commits", "chunk_start", "sample"))
 
 
 def rebuild_root(path: Path, spec: SweepSpec) -> Repair:
@@ -144,8 +131,6 @@ def rebuild_root(path: Path, spec: SweepSpec) -> Repair:
     ConfigError
         If the store's arrays are not those of ``spec`` (other sizes, variables, or inputs).
     """
-    from microbeam.sweep.store_layout import consolidate, root_attributes
-
     refuse = ConfigError(
         f"store {str(path)!r} has lost its root metadata (zarr.json) and its arrays are not those of "
         f"the given spec; resume with the spec the store was created with to rebuild it."

@@ -6,6 +6,7 @@ a new, empty store (every input written, every chunk pending).
 
 from __future__ import annotations
 
+import json
 import time
 import warnings
 from pathlib import Path
@@ -15,12 +16,13 @@ import numpy as np
 import zarr
 
 from microbeam import __version__
+from microbeam.errors import ConfigError
 from microbeam.integrate.status import Status
 from microbeam.sweep.outputs import output_variables, state_labels
 from microbeam.sweep.spec.reader import SweepSpec
 
 __all__ = ["READABLE_FORMATS", "STORE_FORMAT", "consolidate", "initialise_store", "input_attrs",
-           "root_attributes"]
+           "looks_like_store", "read_store_attrs", "root_attributes", "spec_diff"]
 
 #: Version tag of the store layout (2: with ``chunk_digests``).
 STORE_FORMAT = "microbeam-sweep-store/2"
@@ -93,12 +95,67 @@ def root_attributes(spec: SweepSpec) -> dict[str, Any]:
         "n_samples": spec.n_samples,
         "chunk_size": spec.chunk_size,
         "n_chunks": spec.n_chunks,
+        "Conventions": "CF-1.10",
         "state_labels": state_labels(spec.n_modes),
-        "status_codes": {str(code): label for code, label in Status.labels().items()},
+        # a JSON string, not a dict: netCDF attributes are strings, numbers or arrays (to_netcdf)
+        "status_codes": json.dumps({str(code): label for code, label in Status.labels().items()}),
         "tolerance_units": "nondimensional (time 1/omega_1, deflection h, angle h/L)",
         "created_at": time.time(),
-        "complete": False,
+        "complete": 0,  # 0/1, not a boolean: netCDF has no boolean attributes (to_netcdf)
     }
+
+
+def state_units(n_modes: int) -> list[str]:
+    """SI unit of each plant state, in the order of :func:`~microbeam.sweep.outputs.state_labels`.
+
+    Parameters
+    ----------
+    n_modes : int
+        Modes of the plant.
+
+    Returns
+    -------
+    list of str
+        ``m`` per modal coordinate, ``rad`` for the hub angle, then their rates.
+    """
+    q = ["m"] * n_modes + ["rad"]
+    return q + [f"{u}/s" for u in q]
+
+
+def cf_attributes(name: str, v: dict[str, Any], coords: str, n_modes: int) -> dict[str, Any]:
+    """CF attributes of an output variable (units, long_name, coordinates, flags of ``status``).
+
+    ``x_final`` and ``x_coarse`` mix units along their ``state`` axis, which CF cannot give one
+    ``units`` for: their unit per state is the ``state_units`` attribute (also on the ``state``
+    coordinate) and ``units`` is left out. ``status`` carries ``flag_values`` / ``flag_meanings``.
+
+    Parameters
+    ----------
+    name : str
+        The variable.
+    v : dict
+        Its entry of :func:`~microbeam.sweep.outputs.output_variables`.
+    coords : str
+        The CF ``coordinates`` attribute (the inputs).
+    n_modes : int
+        Modes of the plant.
+
+    Returns
+    -------
+    dict
+        The attributes.
+    """
+    out: dict[str, Any] = {"long_name": v["long_name"], "role": "output", "coordinates": coords}
+    if "state" in v["dims"]:
+        out["state_units"] = " ".join(state_units(n_modes))
+    else:
+        out["units"] = v["units"]
+    if name == "status":
+        codes = Status.labels()
+        out["flag_values"] = [int(c) for c in codes]
+        out["flag_meanings"] = " ".join(codes.values())
+        del out["units"]
+    return out
 
 
 def initialise_store(path: Path, spec: SweepSpec) -> None:
@@ -155,8 +212,14 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
             ("sample", *v["dims"]),
             (n, *v["shape"]),
             (cs, *v["shape"]),
-            {"units": v["units"], "long_name": v["long_name"], "role": "output", "coordinates": coords},
+            cf_attributes(name, v, coords, spec.n_modes),
         )
+    labels = state_labels(spec.n_modes)
+    state = arr("state", "int64", -1, ("state",), (len(labels),), (len(labels),), {
+        "long_name": "index of the plant state (the last axis of x_final and x_coarse)",
+        "flag_values": list(range(len(labels))), "flag_meanings": " ".join(labels),
+        "state_units": " ".join(state_units(spec.n_modes))})
+    state[:] = np.arange(len(labels), dtype=np.int64)
     if spec.coarse_points:
         cf = arr(
             "coarse_fraction",
@@ -217,3 +280,76 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
         for name, values in spec.inputs(lo, hi).items():
             inputs[name][lo:hi] = values
     consolidate(path)
+
+
+def looks_like_store(path: Path) -> bool:
+    """Whether ``path`` holds the arrays of a sweep store (with or without its root ``zarr.json``).
+
+    Parameters
+    ----------
+    path : Path
+        A directory.
+
+    Returns
+    -------
+    bool
+        ``chunk_commits``, ``chunk_start`` and ``sample`` array metadata exist.
+    """
+    return all((path / n / "zarr.json").is_file() for n in ("chunk_commits", "chunk_start", "sample"))
+
+
+def read_store_attrs(p: Path) -> dict[str, Any]:
+    """The root attributes of the sweep store ``p``, or a one-line :class:`ConfigError`.
+
+    Parameters
+    ----------
+    p : Path
+        The store directory.
+
+    Returns
+    -------
+    dict
+        The attributes (format, spec, ...).
+    """
+    meta = p / "zarr.json"
+    not_store = (
+        f"{str(p)!r} exists but is not a microbeam sweep store; choose a new --store path "
+        f"(or remove it if it is a leftover)."
+    )
+    if p.is_dir() and not meta.exists() and looks_like_store(p):
+        raise ConfigError(
+            f"store {str(p)!r} has lost its root metadata (zarr.json); its results are intact: run the "
+            f"sweep again with --resume and the spec the store was created with to rebuild it."
+        )
+    if not p.is_dir() or not meta.is_file():
+        raise ConfigError(not_store)
+    try:
+        attrs = json.loads(meta.read_text(encoding="utf-8")).get("attributes", {})
+    except (OSError, ValueError):
+        raise ConfigError(not_store) from None
+    if attrs.get("format") not in READABLE_FORMATS or "spec_hash" not in attrs or "spec_json" not in attrs:
+        raise ConfigError(not_store)
+    return attrs
+
+
+def spec_diff(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted keys at which two canonical specs differ.
+
+    Parameters
+    ----------
+    a, b : object
+        Canonical specs (nested dicts).
+    prefix : str, optional
+        Key prefix of this level.
+
+    Returns
+    -------
+    list of str
+        The differing keys.
+    """
+    if isinstance(a, dict) and isinstance(b, dict):
+        out: list[str] = []
+        for k in sorted(set(a) | set(b)):
+            out += spec_diff(a.get(k), b.get(k), f"{prefix}{k}.")
+        return out
+    return [] if a == b else [prefix.rstrip(".")]
