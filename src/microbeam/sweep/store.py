@@ -42,8 +42,8 @@ holds an exclusive ``flock`` on the store directory (released by the kernel if t
 dies), so two sweeps cannot write to the same store at once. The creator takes that lock on
 the temporary directory the moment it exists (under a short lock of the parent directory) and
 keeps it through the rename, so sweeps started together on a new path never see an unlocked
-store: one creates and runs it, the others are refused in one line (or find it complete). The guarantees assume a local
-POSIX file system (rename atomic, fsync honoured, flock honoured).
+store: one creates and runs it, the others are refused in one line (or find it complete).
+Guarantees assume a local POSIX file system (atomic rename, fsync and flock honoured).
 """
 
 from __future__ import annotations
