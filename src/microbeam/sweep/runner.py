@@ -41,9 +41,11 @@ from microbeam.progress import progress_bar
 from microbeam.sweep.dask_runner import dask_client, evaluate_distributed, parse_cluster
 from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import ChunkResult
+from microbeam.sweep.size import check_sweep_size
 from microbeam.sweep.spec.reader import SweepSpec
 from microbeam.sweep.store import SweepStore, open_store
-from microbeam.sweep.store_integrity import Repair, remove_creation_leftovers
+from microbeam.sweep.store_integrity import Repair
+from microbeam.sweep.store_locks import remove_creation_leftovers
 
 __all__ = ["SweepInterrupted", "SweepReport", "parse_cluster", "run_sweep"]
 
@@ -271,12 +273,13 @@ def run_sweep(
             f"combined with --cluster/--scheduler (each Dask worker uses one thread); drop --workers."
         )
     workers = _check_workers(workers)
+    check_sweep_size(spec, store)  # chunk count, memory of a chunk, disk of the store: before any work
     t0 = time.perf_counter()
     with ExitStack() as stack:
         # a scheduler is reached before the store is created, so a wrong address leaves nothing behind
         client = stack.enter_context(dask_client(None, scheduler)) if scheduler is not None else None
         repairs = remove_creation_leftovers(Path(store))
-        st, created = open_store(store, spec, resume=resume)
+        st, created = open_store(store, spec, resume=resume, hold_lock=True)
         stack.enter_context(st.lock())
         if not created:
             repairs += st.repair()

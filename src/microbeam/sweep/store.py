@@ -37,10 +37,13 @@ every sample exactly once (``evaluated_index == sample``).
 The store itself is created in a temporary directory beside the final path, fsynced and
 renamed onto it once its metadata and inputs are complete, so a half-created store never
 appears under the final name; the leftovers of killed creations are removed by the next run
-(:func:`~microbeam.sweep.store_integrity.remove_creation_leftovers`). While a sweep writes, it
+(:func:`~microbeam.sweep.store_locks.remove_creation_leftovers`). While a sweep writes, it
 holds an exclusive ``flock`` on the store directory (released by the kernel if the process
-dies), so two sweeps cannot write to the same store at once. The guarantees assume a local
-POSIX file system (rename atomic, fsync honoured, flock honoured).
+dies), so two sweeps cannot write to the same store at once. The creator takes that lock on
+the temporary directory the moment it exists (under a short lock of the parent directory) and
+keeps it through the rename, so sweeps started together on a new path never see an unlocked
+store: one creates and runs it, the others are refused in one line (or find it complete).
+Guarantees assume a local POSIX file system (atomic rename, fsync and flock honoured).
 """
 
 from __future__ import annotations
@@ -50,7 +53,6 @@ import fcntl
 import json
 import os
 import shutil
-import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -63,18 +65,26 @@ from microbeam.errors import ConfigError, StoreMismatchError
 from microbeam.io import fsync_path, make_dirs_durable
 from microbeam.sweep.outputs import ChunkResult, output_variables
 from microbeam.sweep.spec.reader import SweepSpec, spec_from_canonical
+from microbeam.sweep.store_inputs import check_inputs, rebuild_root
 from microbeam.sweep.store_integrity import (
     DIGESTS,
     Repair,
     check_chunks,
     chunk_files,
-    creation_lock,
     digest,
     fsync_tree,
     restore_array_metadata,
     sync_files,
 )
-from microbeam.sweep.store_layout import READABLE_FORMATS, STORE_FORMAT, consolidate, initialise_store
+from microbeam.sweep.store_layout import (
+    STORE_FORMAT,
+    consolidate,
+    initialise_store,
+    looks_like_store,
+    read_store_attrs,
+    spec_diff,
+)
+from microbeam.sweep.store_locks import make_locked_creation_dir
 
 __all__ = ["STORE_FORMAT", "SweepStore", "open_store"]
 
@@ -96,10 +106,12 @@ class SweepStore:
         self.path = Path(path)
         self.spec = spec
         self._group = zarr.open_group(str(self.path), mode="r+")
+        self._lock_fd: int | None = None
+        self._rebuilt: list[Repair] = []  # root metadata rebuilt by open_store (reported by repair)
 
     # ---------------------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: str | os.PathLike, spec: SweepSpec) -> SweepStore:
+    def create(cls, path: str | os.PathLike, spec: SweepSpec, *, hold_lock: bool = False) -> SweepStore:
         """Create a new store for ``spec`` at ``path`` (which must not exist).
 
         Parameters
@@ -108,6 +120,10 @@ class SweepStore:
             Store directory to create.
         spec : SweepSpec
             The sweep.
+        hold_lock : bool, optional
+            Keep the writer lock taken when the store's first byte was written, for the next
+            :meth:`lock` of the returned store (what a sweep does, so no other process can
+            lock the new store first). By default it is released on return.
 
         Returns
         -------
@@ -126,23 +142,31 @@ class SweepStore:
                 f"or choose a new --store path."
             )
         make_dirs_durable(dest.parent)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".creating", dir=dest.parent))
+        tmp, fd = make_locked_creation_dir(dest)  # locked from its first byte
         try:
-            with creation_lock(tmp):  # a later run removes this directory only if we die
-                initialise_store(tmp, spec)
-                fsync_tree(tmp)
-                try:
-                    os.rename(tmp, dest)  # atomic; fails if dest appeared meanwhile
-                except OSError:
-                    raise ConfigError(
-                        f"store {str(dest)!r} appeared while this sweep was creating it; pass --resume "
-                        f"or choose a new --store path."
-                    ) from None
-                fsync_path(dest.parent if str(dest.parent) else ".")
+            initialise_store(tmp, spec)
+            fsync_tree(tmp)
+            try:
+                os.rename(tmp, dest)  # atomic; fails if dest appeared meanwhile
+            except OSError:
+                raise ConfigError(
+                    f"store {str(dest)!r} was created by another sweep process while this one was "
+                    f"creating it; run again with --resume once that process is done, or choose a new "
+                    f"--store path."
+                ) from None
+            fsync_path(dest.parent if str(dest.parent) else ".")
+        except BaseException:
+            os.close(fd)
+            raise
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
-        return cls(dest, spec)
+        store = cls(dest, spec)
+        if hold_lock:
+            store._lock_fd = fd  # the creation lock is the store's writer lock (same inode)
+        else:
+            os.close(fd)
+        return store
 
     @classmethod
     def open(cls, path: str | os.PathLike, spec: SweepSpec | None = None) -> SweepStore:
@@ -169,12 +193,12 @@ class SweepStore:
             If ``spec`` differs from the stored spec.
         """
         p = Path(path)
-        attrs = _read_attrs(p)
+        attrs = read_store_attrs(p)
         stored = json.loads(attrs["spec_json"])
         if spec is None:
             spec = spec_from_canonical(stored, source=str(p), text=attrs.get("spec_text", ""))
         if spec.hash != attrs["spec_hash"]:
-            diff = _diff(stored, spec.to_dict())
+            diff = spec_diff(stored, spec.to_dict())
             raise StoreMismatchError(
                 f"store {str(p)!r} holds the sweep with spec hash {attrs['spec_hash'][:12]} but the "
                 f"given spec has hash {spec.hash[:12]} (they differ in {', '.join(diff) or 'formatting'}); "
@@ -203,7 +227,7 @@ class SweepStore:
 
     def done_chunks(self) -> np.ndarray:
         """``(n_chunks,)`` boolean mask of the committed chunks."""
-        return self.chunk_commits() > 0
+        return self.chunk_commits() == 1  # any other value is not a commit (repair rechecks it)
 
     def pending_chunks(self) -> list[int]:
         """Indices of the chunks not committed yet, ascending."""
@@ -256,27 +280,33 @@ class SweepStore:
     def repair(self) -> list[Repair]:
         """Check the store before a resume and repair what can be repaired (module docstring).
 
-        Missing array metadata is restored from the consolidated metadata; every chunk is read
-        back and compared with its commit record and digests: a damaged committed chunk is
-        marked pending (so exactly that chunk is recomputed), a complete uncommitted chunk is
-        re-committed. Call it while holding :meth:`lock`.
+        Missing array metadata is restored from the consolidated metadata; every input and
+        coordinate chunk is compared with the spec (:func:`~microbeam.sweep.store_inputs.check_inputs`:
+        a damaged one is rewritten and its sweep chunk recomputed); every chunk is read back
+        and compared with its commit record (exactly 1; any other byte is no commit) and digests:
+        a damaged committed chunk is marked pending (so exactly that chunk is recomputed), a
+        complete uncommitted chunk is re-committed. Call it while holding :meth:`lock`.
 
         Returns
         -------
         list of Repair
             What was found and done, one entry per chunk (or array) concerned.
         """
-        repairs = restore_array_metadata(self.path, self._group)
+        repairs = self._rebuilt + restore_array_metadata(self.path, self._group)
         if repairs:
             self._group = zarr.open_group(str(self.path), mode="r+")
+        inputs, recompute = check_inputs(self._group, self.spec, self.path)
         names = list(output_variables(self.spec))
         bounds = [self.spec.chunk_bounds(i) for i in range(self.spec.n_chunks)]
         found, _ = check_chunks(self._group, names, bounds)
+        found = [r for r in found if r.chunk not in recompute] + [
+            Repair(i, "recompute", "its inputs were damaged, so its outputs may be too") for i in recompute]
         for r in found:
             self._group["chunk_commits"][r.chunk] = 0 if r.action == "recompute" else 1
             sync_files(chunk_files(self._group, self.path, ["chunk_commits"], r.chunk), self.path)
+        found = inputs + found
         if any(r.action == "recompute" for r in found) and self._group.attrs.get("complete", False):
-            self._group.attrs.update({"complete": False})
+            self._group.attrs.update({"complete": 0})
             self._sync_metadata()
         return repairs + found
 
@@ -290,7 +320,7 @@ class SweepStore:
         if not self.complete:
             return
         if not self._group.attrs.get("complete", False):
-            self._group.attrs.update({"complete": True, "completed_at": time.time()})
+            self._group.attrs.update({"complete": 1, "completed_at": time.time()})
             self._sync_metadata()
 
     @contextlib.contextmanager
@@ -304,7 +334,9 @@ class SweepStore:
         ConfigError
             If another process holds it.
         """
-        fd = os.open(self.path, os.O_RDONLY)
+        fd, self._lock_fd = self._lock_fd, None  # held since creation (see create)
+        if fd is None:
+            fd = os.open(self.path, os.O_RDONLY)
         try:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -331,7 +363,8 @@ class SweepStore:
         return xr.open_zarr(str(self.path))
 
 
-def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool) -> tuple[SweepStore, bool]:
+def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool,
+               hold_lock: bool = False) -> tuple[SweepStore, bool]:
     """Create the store, or open it to resume.
 
     Parameters
@@ -343,6 +376,9 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool) -> tup
     resume : bool
         Continue an existing store (required when ``path`` exists; without a store at
         ``path`` a new one is created).
+    hold_lock : bool, optional
+        A new store keeps its creation lock for its next :meth:`SweepStore.lock`
+        (:meth:`SweepStore.create`).
 
     Returns
     -------
@@ -359,42 +395,15 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool) -> tup
     p = Path(path)
     if p.exists():
         if not resume:
-            _read_attrs(p)  # a non-store path gets its own message
+            read_store_attrs(p)  # a non-store path gets its own message
             raise ConfigError(
                 f"store {str(p)!r} already exists; pass --resume to continue the sweep stored there, "
                 f"or choose a new --store path."
             )
-        return SweepStore.open(p, spec), False
-    return SweepStore.create(p, spec), True
-
-
-# ------------------------------------------------------------------------------------------
-# helpers
-# ------------------------------------------------------------------------------------------
-
-
-def _read_attrs(p: Path) -> dict[str, Any]:
-    meta = p / "zarr.json"
-    not_store = (
-        f"{str(p)!r} exists but is not a microbeam sweep store; choose a new --store path "
-        f"(or remove it if it is a leftover)."
-    )
-    if not p.is_dir() or not meta.is_file():
-        raise ConfigError(not_store)
-    try:
-        attrs = json.loads(meta.read_text(encoding="utf-8")).get("attributes", {})
-    except (OSError, ValueError):
-        raise ConfigError(not_store) from None
-    if attrs.get("format") not in READABLE_FORMATS or "spec_hash" not in attrs or "spec_json" not in attrs:
-        raise ConfigError(not_store)
-    return attrs
-
-
-def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
-    """Dotted keys at which two canonical specs differ."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        out: list[str] = []
-        for k in sorted(set(a) | set(b)):
-            out += _diff(a.get(k), b.get(k), f"{prefix}{k}.")
-        return out
-    return [] if a == b else [prefix.rstrip(".")]
+        rebuilt = []
+        if p.is_dir() and not (p / "zarr.json").exists() and looks_like_store(p):
+            rebuilt = [rebuild_root(p, spec)]
+        st = SweepStore.open(p, spec)
+        st._rebuilt = rebuilt
+        return st, False
+    return SweepStore.create(p, spec, hold_lock=hold_lock), True

@@ -21,16 +21,12 @@ recomputed. A chunk whose commit record is missing but whose outputs match their
 (the record was lost after a complete write) is re-committed without recomputing.
 
 **Leftovers.** A store is created in ``.NAME.<random>.creating`` beside its final path and
-renamed when complete; the creator holds an ``flock`` on it, so a later run removes exactly the
-leftovers of dead creators (:func:`remove_creation_leftovers`).
+renamed when complete (:mod:`microbeam.sweep.store_locks`).
 """
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import os
-import shutil
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -46,10 +42,8 @@ __all__ = [
     "Repair",
     "check_chunks",
     "chunk_files",
-    "creation_lock",
     "digest",
     "fsync_tree",
-    "remove_creation_leftovers",
     "restore_array_metadata",
     "sync_files",
 ]
@@ -68,7 +62,8 @@ class Repair:
     chunk : int or None
         The chunk concerned (``None``: the store as a whole).
     action : str
-        ``"recompute"``, ``"recommit"``, ``"restore-metadata"`` or ``"remove-leftover"``.
+        ``"recompute"``, ``"recommit"``, ``"restore-metadata"``, ``"remove-leftover"``,
+        ``"rewrite-input"`` or ``"rebuild-root"``.
     reason : str
         What was wrong.
     """
@@ -81,7 +76,8 @@ class Repair:
         """One sentence for the report."""
         what = {"recompute": "recomputed it", "recommit": "re-committed it without recomputing",
                 "restore-metadata": "restored it from the consolidated metadata",
-                "remove-leftover": "removed it"}[self.action]
+                "remove-leftover": "removed it", "rewrite-input": "rewrote it from the spec",
+                "rebuild-root": "rebuilt it from the spec of the resume"}[self.action]
         return (f"chunk {self.chunk}: {self.reason}; {what}" if self.chunk is not None
                 else f"{self.reason}; {what}")
 
@@ -179,64 +175,6 @@ def fsync_tree(root: Path) -> None:
         fsync_path(d)
 
 
-@contextlib.contextmanager
-def creation_lock(directory: Path) -> Iterator[None]:
-    """Hold an exclusive ``flock`` on a store being created (see :func:`remove_creation_leftovers`).
-
-    Parameters
-    ----------
-    directory : Path
-        The ``.NAME.*.creating`` directory.
-
-    Yields
-    ------
-    None
-        While the lock is held.
-    """
-    fd = os.open(directory, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)
-
-
-def remove_creation_leftovers(dest: Path) -> list[Repair]:
-    """Remove the ``.NAME.*.creating`` directories of dead creators of the store ``dest``.
-
-    Parameters
-    ----------
-    dest : Path
-        The store's final path.
-
-    Returns
-    -------
-    list of Repair
-        One per directory removed (a directory whose creator is alive is left alone).
-    """
-    out = []
-    parent = dest.parent if str(dest.parent) else Path(".")
-    if not parent.is_dir():
-        return out
-    for d in sorted(parent.glob(f".{dest.name}.*.creating")):
-        try:
-            fd = os.open(d, os.O_RDONLY)
-        except OSError:
-            continue
-        try:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                continue  # being created right now
-            shutil.rmtree(d, ignore_errors=True)
-        finally:
-            os.close(fd)
-        out.append(Repair(None, "remove-leftover", f"{str(d)!r} was left by a killed store creation"))
-    if out:
-        fsync_path(parent)
-    return out
-
-
 def restore_array_metadata(path: Path, group: Any) -> list[Repair]:
     """Rewrite a missing ``NAME/zarr.json`` from the store's consolidated metadata.
 
@@ -321,6 +259,9 @@ def check_chunks(group: Any, names: list[str],
                 bad.setdefault(i, f"its digest record cannot be read ({why})")
             else:
                 digests[i] = d[0]
+    invalid = {i: int(commits[i]) for i in range(nc) if i not in bad and commits[i] not in (0, 1)}
+    for i in invalid:  # a garbage byte is no commit: the chunk counts as committed only if rechecked
+        commits[i] = 0
     candidates = [i for i in range(nc) if i not in bad and (commits[i] > 0 or (
         digests is not None and np.all(digests[i] >= 0)))]
     mismatch = _compare(group, names, bounds, candidates, digests)
@@ -333,8 +274,13 @@ def check_chunks(group: Any, names: list[str],
         elif commits[i] > 0:
             committed.append(i)
         elif i in candidates and i not in mismatch:
-            repairs.append(Repair(i, "recommit", "its commit record was missing but its outputs are complete "
-                                                 "and match their digests"))
+            lost = (f"its commit record held the invalid value {invalid[i]} (not 0 or 1)" if i in invalid
+                    else "its commit record was missing")
+            repairs.append(Repair(i, "recommit", f"{lost} but its outputs are complete and match their "
+                                                 f"digests"))
+        elif i in invalid:
+            repairs.append(Repair(i, "recompute", f"its commit record held the invalid value {invalid[i]} "
+                                                  f"(not 0 or 1)"))
     return repairs, committed
 
 
