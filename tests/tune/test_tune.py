@@ -170,7 +170,8 @@ def test_the_certificate_is_honest_in_two_dimensions():
 def test_seeded_runs_are_identical():
     kw = {"seed": 7, "maxiter": 4, "restarts": 2, "popsize": 4, "compare_defaults": False, "confirm": False}
     a, b = tune("length=-0.05:0.05", **kw).to_dict(), tune("length=-0.05:0.05", **kw).to_dict()
-    a.pop("seconds"), b.pop("seconds")
+    for d in (a, b):  # timings differ between runs
+        d.pop("seconds"), d["proof"].pop("seconds"), [lp.pop("seconds") for lp in d["proof"]["loops"]]
     assert a == b
     c = tune("length=-0.05:0.05", **{**kw, "seed": 8}).to_dict()
     assert c["gains"] != a["gains"]

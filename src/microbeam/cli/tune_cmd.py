@@ -173,6 +173,22 @@ def tune_cmd(
     ] = 3,
     kinetics: KineticsOpt = None,
     nonlinearity: NonlinearityOpt = None,
+    proof: Annotated[
+        bool,
+        typer.Option(
+            "--proof/--no-proof",
+            help="Prove the tuned design over the certified set in ball arithmetic (microbeam certify): "
+            "continuous, and sampled with the delay when --max-sample-rate is given (docs/theory/proof.md).",
+        ),
+    ] = True,
+    proof_boxes: Annotated[
+        int | None,
+        typer.Option(
+            "--proof-boxes",
+            help="Budget of sub-boxes of each proved loop (default DEFAULT_PROOF_BOXES of "
+            "microbeam.control.tune.proof); a proof not finished within it is undecided.",
+        ),
+    ] = None,
     gains_out: Annotated[
         Path | None,
         typer.Option(
@@ -189,8 +205,10 @@ def tune_cmd(
     The search (differential evolution over the normalised gains, seeded) evaluates every
     candidate on a grid of the set through the linearised closed loop. The certificate then
     evaluates the vertices, a dense grid and a local maximisation of the spectral abscissa,
-    and confirms the worst point by a nonlinear simulation. Exit status 3 if no candidate
-    satisfies eq. (26).
+    and confirms the worst point by a nonlinear simulation; the proof (--proof, default) then
+    proves the linearised loop stable on every point of the set, or finds a counterexample, or
+    leaves sub-boxes undecided within --proof-boxes. Exit status 3 if no candidate satisfies
+    eq. (26).
     """
     from microbeam.control import TuneObjective, default_space, pareto_front
     from microbeam.control.tune import tune
@@ -235,6 +253,8 @@ def tune_cmd(
         seed=seed,
         maxiter=maxiter,
         restarts=restarts,
+        proof=proof,
+        **({} if proof_boxes is None else {"proof_boxes": proof_boxes}),
         progress=True,
     )
     out = res.to_dict()
@@ -366,6 +386,10 @@ def _print(res, out: dict) -> None:
         f"{on['nonlinearity']} (linearised, continuous)" + (f"; {on['note']}" if on["note"] else "") + "."
     )
     console.print(f"Search: {out['optimality']}.")
+    if res.proof is not None:
+        from microbeam.control.tune.proof import proof_line
+
+        console.print(escape(proof_line(res.proof)) + ".")
     for name, c in res.constraints.items():
         if not c["holds"]:
             console.print(f"[red]Constraint {name} FAILS[/red]: value {c['value']}, limit {c['limit']:g}.")

@@ -5,6 +5,7 @@
 * :mod:`~microbeam.control.tune.objective`, :mod:`~microbeam.control.tune.scores` - what is optimised;
 * :mod:`~microbeam.control.tune.search` - :func:`tune`, the entry point;
 * :mod:`~microbeam.control.tune.set_certificate` - the certificate over the set;
+* :mod:`~microbeam.control.tune.proof` - the rigorous proof of the final design (microbeam.certify);
 * :mod:`~microbeam.control.tune.confirmation` - nonlinear confirmation of the worst point;
 * :mod:`~microbeam.control.tune.front` - the Pareto front; :mod:`~microbeam.control.tune.result` the result.
 

@@ -63,6 +63,9 @@ class TuneResult(HtmlRepr):
         Wall time [s].
     seed : int
         Seed of the search.
+    proof : dict or None
+        The rigorous proof of the design over :attr:`certified_set`
+        (:func:`~microbeam.control.tune.proof.prove_design`); None with ``proof=False``.
     """
 
     gains: object
@@ -84,6 +87,7 @@ class TuneResult(HtmlRepr):
     linearisations: int
     seconds: float
     seed: int
+    proof: dict | None = None
 
     @property
     def worst_case_decay_rate(self) -> float:
@@ -127,6 +131,7 @@ class TuneResult(HtmlRepr):
             "omega1_rad_s": design.omega1,
             "defaults": self.defaults,
             "describe": self.controller.describe(),
+            **({} if self.proof is None else {"proof": self.proof}),
         }
 
     @filldoc

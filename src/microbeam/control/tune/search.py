@@ -7,8 +7,9 @@ family of docs/nmode.md -- with scipy's differential evolution (seeded, vectoris
 generation is one batch of P candidates times S points of the set through
 :meth:`~microbeam.control.tune.objective.TuneProblem.evaluate`), polishes the best candidate with a
 bounded Nelder-Mead search, and certifies the result on a denser evaluation of the set
-(:func:`~microbeam.control.tune.set_certificate.certify`). The paper's default gains are certified on
-the same set for comparison.
+(:func:`~microbeam.control.tune.set_certificate.certify`), then proves it stable on every point of
+the set in ball arithmetic (:func:`~microbeam.control.tune.proof.prove_design`, within a budget of
+sub-boxes). The paper's default gains are certified on the same set for comparison.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from microbeam.control.gains import DEFAULT_GAINS
 from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.control.tune.hardware import hardware_constraints, search_convergence
 from microbeam.control.tune.objective import TuneObjective, TuneProblem
+from microbeam.control.tune.proof import DEFAULT_PROOF_BOXES, check_proof_boxes, prove_design
 from microbeam.control.tune.result import TuneResult
 from microbeam.control.tune.scores import decay_scores, nominal_peak_torque, size_scores
 from microbeam.control.tune.set_certificate import certify
@@ -154,6 +156,8 @@ def tune(
     certificate_grid: int | None = None,
     confirm: bool = True,
     compare_defaults: bool = True,
+    proof: bool = True,
+    proof_boxes: int = DEFAULT_PROOF_BOXES,
     progress: bool = False,
 ) -> TuneResult:
     """Tune the controlled-Lagrangian gains for robustness over an uncertainty set, with a certificate.
@@ -202,13 +206,19 @@ def tune(
         Confirm the worst point by a nonlinear simulation.
     compare_defaults : bool
         Certify the paper's default gains on the same set.
+    proof : bool
+        Prove the final design over the certified set in ball arithmetic
+        (:func:`~microbeam.control.tune.proof.prove_design`: the continuous loop, and the sampled
+        loop with its delay when ``objective`` has ``max_sample_rate``).
+    proof_boxes : int
+        Budget of sub-boxes of each proved loop: a proof that does not end within it is undecided.
     progress : bool
         Show a progress bar on stderr.
 
     Returns
     -------
     TuneResult
-        Gains, certificate, search summary and timings.
+        Gains, certificate, proof, search summary and timings.
     """
     t0 = time.perf_counter()
     if plant is not None:
@@ -221,6 +231,7 @@ def tune(
     seed, popsize = _positive_int("seed", seed, 0), _positive_int("popsize", popsize, 2)
     n_shells, restarts = _positive_int("n_shells", n_shells), _positive_int("restarts", restarts)
     maxiter = _positive_int("maxiter", maxiter if maxiter is not None else (300 if n_modes <= 2 else 150))
+    proof_boxes = check_proof_boxes(proof_boxes)
     if not isinstance(device, Device):
         raise ParameterError(f"device must be a microbeam Device, got {type(device).__name__}.")
     space = space or default_space("paper" if design_modes == 1 else "nmode")
@@ -250,7 +261,7 @@ def tune(
         f, scale = size_scores(problem, batch, shell)
         return f, np.min(batch.decay, axis=1), scale
 
-    with progress_bar(progress, restarts * maxiter + 3, "tune: searching gains") as advance:
+    with progress_bar(progress, restarts * maxiter + 4, "tune: searching gains") as advance:
         runs = []
         for child in np.random.SeedSequence(seed).spawn(restarts):
             r = differential_evolution(
@@ -320,6 +331,8 @@ def tune(
         advance(1)
         peak = nominal_peak_torque(problem.plant, ctrl, obj.initial_deflection, obj.torque_periods)
         advance(1)
+        proved = prove_design(problem.plant, ctrl, cset, obj, max_boxes=proof_boxes) if proof else None
+        advance(1)
     check = space.check(model, gains)
     constraints = _constraints(obj, check, cert, peak, problem.nominal_response(ctrl)[1])
     constraints.update(hardware_constraints(obj, problem.plant, ctrl))
@@ -356,4 +369,5 @@ def tune(
         linearisations=count["linearised"] + cert.evaluations,
         seconds=time.perf_counter() - t0,
         seed=seed,
+        proof=proved,
     )
