@@ -178,6 +178,7 @@ def pareto_front(
                     polish=False,
                     confirm=False,
                     compare_defaults=False,
+                    proof=False,  # the front reports decay rates of the numerical certificate only
                 )
             )
             advance(1)
