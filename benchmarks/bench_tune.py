@@ -4,8 +4,9 @@ Scenario (the issue's target: one uncertain parameter, five gains, under a minut
 Table 1 device, one-mode design and plant, uncertainty ``length=-0.1:0.1``, objective ``decay``,
 default search (differential evolution, 3 restarts x 300 generations x 75 candidates, 21 set
 points per candidate, Nelder-Mead polish), the certificate (401-point grid, local search,
-nonlinear confirmation) and the default gains certified beside it. Reported: wall time, CPU count,
-candidates, linearisations per second, the certified worst-case decay rate and the defaults'.
+nonlinear confirmation), the proof of the final design (ball arithmetic, ``microbeam.certify``) and
+the default gains certified beside it. Reported: wall time, CPU count, candidates, linearisations per
+second, the certified worst-case decay rate and the defaults', the proof's verdict, sub-boxes and time.
 
 ``--nmode`` also times the N-mode family on the 8-mode plant (``--modes 8 --design-modes 8``,
 ``length=-0.05:0.05``, max nondimensional feedback gain 100).
@@ -51,12 +52,16 @@ def run(label: str, **kwargs) -> dict:
         else res.defaults["worst_case_decay_rate_1_s"],
         "gains": res.gains.to_dict(),
         "bounds_active": res.search["bounds_active"],
+        "proof_verdict": res.proof["verdict"],
+        "proof_sub_boxes": sum(lp["sub_boxes"] for lp in res.proof["loops"]),
+        "proof_s": res.proof["seconds"],
     }
     d_nom, d_worst = out["defaults_nominal_decay_rate_1_s"], out["defaults_worst_case_decay_rate_1_s"]
     print(f"{label}: {wall:.1f} s wall, {res.evaluations} candidates, {res.linearisations} linearisations "
           f"({out['linearisations_per_s']:.0f}/s); certified worst-case decay "
           f"{res.worst_case_decay_rate:.6g} 1/s at {res.certificate.worst_case_point} ({out['verdict']}); "
-          f"defaults: nominal {d_nom:.6g} 1/s, worst case {d_worst:.6g} 1/s")
+          f"defaults: nominal {d_nom:.6g} 1/s, worst case {d_worst:.6g} 1/s; proof {out['proof_verdict']} "
+          f"in {out['proof_sub_boxes']} sub-boxes, {out['proof_s']:.2f} s")
     return out
 
 

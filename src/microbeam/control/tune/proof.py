@@ -22,7 +22,8 @@ from microbeam.model.plant import Plant
 __all__ = ["DEFAULT_PROOF_BOXES", "check_proof_boxes", "combine_verdicts", "proof_line", "prove_design"]
 
 #: Default budget of sub-boxes of each loop proved by ``tune`` (the paper's default gains need 47
-#: on ``length=-0.07:0.5``; one-mode tuned designs on a one-parameter set about ten).
+#: on ``length=-0.07:0.5``; the tuned design of ``benchmarks/bench_tune.py`` on ``length=-0.1:0.1``
+#: 177, in about 1 s).
 DEFAULT_PROOF_BOXES = 256
 
 
