@@ -44,8 +44,6 @@ from microbeam.scaling import Scales
 
 __all__ = ["AttractionEstimate", "LevelProof", "covering_box", "prove_level", "region_of_attraction"]
 
-_VERDICTS = ("proved", "counterexample", "undecided", "beyond_saddle")
-
 
 def _b(x: float) -> flint.arb:
     return flint.arb(float(x))
@@ -125,16 +123,12 @@ class _BallLaw:
                 return False
         return True
 
-    def rate_point(self, u: flint.arb, y: flint.arb) -> flint.arb:
-        """dE-hat/dt at a point, ``y (sat(u - omega y) - u)`` (balls of a point state)."""
+    def rate_clipped(self, u: flint.arb, y: flint.arb) -> flint.arb:
+        """dE-hat/dt where the clip is certainly active, ``y (+-tau_max - u)``; NaN otherwise."""
         v = u - self.omega * y
-        if self.tau is not None and v > self.tau:
-            v = self.tau
-        elif self.tau is not None and v < -self.tau:
-            v = -self.tau
-        elif self.tau is not None and not (v.upper() <= self.tau.lower() and v.lower() >= -self.tau.upper()):
-            return flint.arb.nan()
-        return y * (v - u)
+        if v > self.tau or v < -self.tau:
+            return y * ((self.tau if v > 0 else -self.tau) - u)
+        return flint.arb.nan()
 
 
 @dataclass(frozen=True)
@@ -188,6 +182,8 @@ def covering_box(ctrl: ControlledLagrangian, level_J: float,
         return None
     disc = law.k1 * law.k1 - 4 * law.k2 * c * law.d
     x = 2 * c * law.d / law.k1 if law.k2 == 0 else (law.k1 - disc.sqrt()) / law.k2
+    if law.k2 > 0 and not (x.upper() < (law.k1 / law.k2).lower()):
+        return None  # |q_f| <= r_c must stay short of the saddles q_f^2 = K1 / K2
     r = x.sqrt().upper()
     smax = (2 * c / law.eps).sqrt()
     out = [r, smax, (2 * c * law.a[0]).sqrt(), (2 * c * law.a[1]).sqrt()]
@@ -286,7 +282,7 @@ def _witness(law: _BallLaw, c: flint.arb, mf: float, mt: float, unit: list) -> t
         y = float((sign * frac * (abs(u) - law.tau) / law.omega).mid())
         vf, vt = _b(float((law.w[0] / w2).mid()) * y), _b(float((law.w[1] / w2).mid()) * y)
         e = pot + law.kinetic(vf, vt)
-        rate = law.rate_point(u, law.w[0] * vf + law.w[1] * vt)
+        rate = law.rate_clipped(u, law.w[0] * vf + law.w[1] * vt)
         if e < c and rate > 0:
             return (float(qf.mid()), float((sv + law.c * qf).mid()), float(vf.mid()), float(vt.mid()))
     return None
