@@ -44,6 +44,26 @@ def test_sampled_loop_with_delay(run):
     (["--uncertainty", "length=0.1", "--design", "lqr", "--eps", "2"], "takes no gains"),
     (["--uncertainty", "bogus=0.1"], "bogus"),
     (["--uncertainty", "length=0.1", "--figure", "box.xyz"], ".xyz"),
+    ([], "--uncertainty is required"),
+    (["--uncertainty", "length=0.1", "--tau-max", "1e-10"], "needs --attraction"),
+    (["--attraction", "--uncertainty", "length=0.1"], "drop --uncertainty"),
+    (["--attraction", "--tau-max", "-1"], "tau_max = -1.0 must be a finite torque"),
 ])
 def test_bad_input_exits_2(cli_error, argv, fragment):
     cli_error(["certify", *argv], 2, fragment)
+
+
+def test_attraction_with_saturation(run):
+    code, out, err = run("certify", "--attraction", "--tau-max", "1e-10", "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    assert res["tau_max_N_m"] == 1e-10 and res["upper_verdict"] == "counterexample"
+    assert res["lyapunov_level_J"] < res["proved_level_J"] < res["upper_level_J"]
+    code, out, err = run("certify", "--attraction", "--tau-max", "1e-10")
+    assert code == 0 and "proved level" in out and "Lyapunov" in out
+
+
+def test_attraction_without_saturation_is_global_on_the_hardening_beam(run):
+    code, out, err = run("certify", "--attraction", "--json")
+    assert code == 0, err
+    assert json.loads(out)["global"] is True

@@ -51,10 +51,32 @@ def _controller(design: str, config: Path | None, n_plant: int, a, eps, omega, s
     raise ParameterError(f"--design {design!r} must be cl (the controlled Lagrangian of the gains) or lqr.")
 
 
+def _attraction(ctrl, tau_max: float | None, as_json: bool) -> None:
+    """Print :func:`microbeam.certify.region_of_attraction`; exit 4 when no level is proved."""
+    from microbeam.certify import region_of_attraction
+
+    est = region_of_attraction(ctrl, tau_max)
+    d = est.to_dict()
+    if as_json:
+        print_json(d)
+    elif d["global"]:
+        console.print("[bold]proved[/bold]: without saturation every level of E-hat is proved (global).")
+    else:
+        console.print(f"[bold]proved[/bold] level E-hat <= {est.proved_level_J:.6g} J (q_f0 = "
+                      f"{est.proved_q_f0_m:.6g} m); {est.upper_verdict} at {est.upper_level_J:.6g} J; "
+                      f"{est.n_boxes} sub-boxes")
+        if est.level_set is not None:
+            console.print(f"Lyapunov level-set estimate: {est.level_set.energy_J:.6g} J "
+                          f"(q_f0 = {est.level_set.q_f0_m:.6g} m)")
+    if est.proved_level_J <= 0:
+        raise CliExitError(EXIT_STATUS["undecided"], "undecided: no level of E-hat was proved.")
+
+
 def certify_cmd(
-    uncertainty: Annotated[str, typer.Option(
+    uncertainty: Annotated[str | None, typer.Option(
         "--uncertainty", help="Relative parameter ranges NAME=LO:HI[,NAME=LO:HI...] (NAME=W for -W:W), "
-                              "-1 < LO <= 0 <= HI, e.g. length=-0.07:0.5 (eq. 28: p = p0 (1 + delta)).")],
+                              "-1 < LO <= 0 <= HI, e.g. length=-0.07:0.5 (eq. 28: p = p0 (1 + delta)); "
+                              "required unless --attraction.")] = None,
     config: ConfigOpt = None,
     modes: Annotated[int | None, typer.Option(
         "--modes", help="Modes N of the plant (default: model.modes of the config, else 1).")] = None,
@@ -75,6 +97,12 @@ def certify_cmd(
         "--max-depth", help="Most bisections of one sub-box before it is left undecided.")] = 24,
     figure: Annotated[Path | None, typer.Option(
         "--figure", help="Write the box coloured by verdict (.png, .pdf, .svg).")] = None,
+    attraction: Annotated[bool, typer.Option(
+        "--attraction", help="Prove instead a region of attraction of the nonlinear one-mode CL loop: the "
+                             "largest level of the shaped energy (eq. 17) on which its rate is proved "
+                             "<= 0, with --tau-max (docs/theory/proof.md).")] = False,
+    tau_max: Annotated[float | None, typer.Option(
+        "--tau-max", help="Torque saturation [N m] for --attraction (default: none).")] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Prove robust stability of the linearised loop on every point of a box, or refute it.
@@ -90,6 +118,17 @@ def certify_cmd(
     from microbeam.model.plant import Plant
     from microbeam.model.scenario import load_config
 
+    if attraction:
+        if any(v is not None for v in (uncertainty, fs, modes, figure)) or design != "cl":
+            raise ParameterError("--attraction proves the one-mode CL loop's region of attraction; drop "
+                                 "--uncertainty, --fs, --modes, --design and --figure.")
+        _attraction(_controller(design, config, 1, a, eps, omega, si, gains_file), tau_max, as_json)
+        return
+    if tau_max is not None:
+        raise ParameterError(f"--tau-max {tau_max:g} needs --attraction.")
+    if uncertainty is None:
+        raise ParameterError("--uncertainty is required (e.g. --uncertainty length=-0.07:0.5), "
+                             "or --attraction for the region of attraction.")
     output_figure(figure, "--figure")
     u = parse_uncertainty(uncertainty)
     if delay and fs is None:
