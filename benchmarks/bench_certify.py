@@ -7,11 +7,13 @@ number of sub-boxes enclosed and the wall time:
   ``length=-0.07:0.5`` [< 1 s];
 * ``two`` -- two parameters, ``length=-0.05:0.2,youngs_modulus=-0.1:0.1`` [< 30 s];
 * ``sampled4`` -- the four-mode plant under the one-mode controller, sampled at ``--fs`` with
-  ``--delay``, over ``length=-W:W`` (``--width``) [< 5 min on two cores], at most ``--max-boxes``.
+  ``--delay``, over ``length=-W:W`` (``--width``) [< 5 min on two cores], at most ``--max-boxes``;
+* ``attraction`` -- the proved region of attraction of the nonlinear one-mode loop with
+  ``tau_max = 1e-10`` N m (:func:`microbeam.certify.region_of_attraction`, bisection to 1e-3).
 
 Usage::
 
-    python benchmarks/bench_certify.py                 # all three
+    python benchmarks/bench_certify.py                 # all four
     python benchmarks/bench_certify.py --only one two --json certify.json
 """
 
@@ -32,6 +34,15 @@ def _case(name: str, args) -> dict:
 
     model = HubBeamModel.from_device(n_modes=1)
     ctrl = design_controlled_lagrangian(model, DEFAULT_GAINS)
+    if name == "attraction":
+        from microbeam.certify import region_of_attraction
+
+        t0 = time.perf_counter()
+        est = region_of_attraction(ctrl, 1e-10)
+        wall = time.perf_counter() - t0
+        return {"case": name, "uncertainty": "tau_max=1e-10 (region of attraction)", "n_modes": 1,
+                "sample_rate_hz": None, "verdict": "proved", "sub_boxes": est.n_boxes,
+                "undecided_volume": 0.0, "seconds": wall, **est.to_dict()}
     if name == "one":
         kw = {"plant": Plant.from_model(model), "uncertainty": "length=-0.07:0.5"}
     elif name == "two":
@@ -49,7 +60,7 @@ def _case(name: str, args) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    cases = ("one", "two", "sampled4")
+    cases = ("one", "two", "sampled4", "attraction")
     ap.add_argument("--only", nargs="+", choices=cases, default=cases)
     ap.add_argument("--fs", type=float, default=2e6, help="sample rate [Hz] of the sampled case")
     ap.add_argument("--delay", type=float, default=0.25e-6, help="computation delay [s] of the sampled case")
