@@ -239,20 +239,23 @@ def prove_level(ctrl: ControlledLagrangian, level_J: float, tau_max: float | Non
     s = np.asarray(sc.state, dtype=float)  # (q_f, q_theta, qdot_f, qdot_theta) units
     c = _b(level_J)
     unit = [_b(si) for si in s]
-    vel = [flint.arb(0, float(half[i] / s[i])) * unit[i] for i in (2, 3)]
-    tkin_lower = 0  # T-hat over the whole velocity extent: its lower end is 0 (qdot = 0 inside)
-    stack = deque([(0.0, 0.0, float(half[0] / s[0]), float(half[1] / s[1]))])  # widest first
+    # half-widths rounded up to powers of two: every bisection is then exact in floating point
+    r0 = [2.0 ** math.ceil(math.log2(h / si * (1 + 1e-9))) for h, si in zip(half, s, strict=True)]
+    vel = [flint.arb(0, r0[i]) * unit[i] for i in (2, 3)]  # the whole velocity extent, never split
+    stack = deque([(0.0, 0.0, r0[0], r0[1])])  # widest first
     n = 0
     while stack:
         if n >= max_boxes:
             return LevelProof(level_J, "undecided", n)
         mf, mt, rf, rt = stack.popleft()
+        if min(rf / r0[0], rt / r0[1]) < 2.0**-48:  # bisection would no longer be exact
+            return LevelProof(level_J, "undecided", n)
         n += 1
         qf = flint.arb(mf, rf) * unit[0]
         sv = flint.arb(mt, rt) * unit[1]
         pot = law.potential(qf, sv)
-        if pot.lower() + tkin_lower > c.upper():
-            continue  # outside S_c whatever the velocity
+        if pot.lower() > c.upper():
+            continue  # outside S_c whatever the velocity (T-hat >= 0)
         u = law.u_es(qf, sv)
         y = law.w[0] * vel[0] + law.w[1] * vel[1]
         if law.rate_bound_ok(u, y):
@@ -260,7 +263,7 @@ def prove_level(ctrl: ControlledLagrangian, level_J: float, tau_max: float | Non
         wit = _witness(law, c, mf, mt, unit)
         if wit is not None:
             return LevelProof(level_J, "counterexample", n, wit)
-        if rf / half[0] * s[0] >= rt / half[1] * s[1]:
+        if rf / r0[0] >= rt / r0[1]:
             stack += [(mf - rf / 2, mt, rf / 2, rt), (mf + rf / 2, mt, rf / 2, rt)]
         else:
             stack += [(mf, mt - rt / 2, rf, rt / 2), (mf, mt + rt / 2, rf, rt / 2)]
