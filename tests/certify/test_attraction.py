@@ -137,3 +137,11 @@ def test_bad_input_is_refused_before_work(ctrl):
         prove_level(ctrl, 0.0, TAU)
     with pytest.raises(ParameterError, match=r"one-mode controlled-Lagrangian law, got str"):
         prove_level("cl", 1e-14, TAU)
+    with pytest.raises(ParameterError, match=r"max_boxes = 0 must be an integer >= 1"):
+        prove_level(ctrl, 1e-14, TAU, max_boxes=0)
+    with pytest.raises(ParameterError, match=r"simulated with tau_max = 2e-10, not 1e-10"):
+        region_of_attraction(ctrl, TAU, region=_FakeRegion())
+
+
+class _FakeRegion:
+    impl = Implementation(2e6, tau_max=2e-10)

@@ -199,6 +199,9 @@ def _check(ctrl: object, tau_max: float | None) -> None:
     ok = isinstance(tau_max, int | float) and math.isfinite(tau_max) and tau_max > 0
     if tau_max is not None and not ok:
         raise ParameterError(f"tau_max = {tau_max!r} must be a finite torque > 0 [N m] or None.")
+    if np.ndim(ctrl.D) != 0:
+        raise ParameterError("the region of attraction is proved for one controller, not a batch; "
+                             "design one model with one set of gains.")
     g = ctrl.gains_si
     a1, a2, a3 = float(g.a1), float(g.a2), float(g.a3)
     if not (float(g.eps) > 0 and float(g.omega) > 0 and a1 > 0 and a1 * a3 > a2 * a2 and float(ctrl.D) > 0):
@@ -229,8 +232,10 @@ def prove_level(ctrl: ControlledLagrangian, level_J: float, tau_max: float | Non
         The verdict.
     """
     _check(ctrl, tau_max)
-    if not (math.isfinite(level_J) and level_J > 0):
+    if not (isinstance(level_J, int | float) and math.isfinite(level_J) and level_J > 0):
         raise ParameterError(f"level_J = {level_J!r} must be a finite energy > 0 [J].")
+    if not (isinstance(max_boxes, int) and max_boxes >= 1):
+        raise ParameterError(f"max_boxes = {max_boxes!r} must be an integer >= 1.")
     half = covering_box(ctrl, level_J, tau_max)
     if half is None:
         return LevelProof(level_J, "beyond_saddle", 0)
