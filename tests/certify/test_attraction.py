@@ -120,6 +120,9 @@ def test_without_saturation_the_level_reaches_the_saddle(model):
     assert est.upper_verdict == "beyond_saddle" and est.level_set is None
     assert prove_level(ctrl, 1.01 * saddle).verdict == "beyond_saddle"
     assert est.proved_q_f0_m < np.sqrt(soft.K1 / soft.K2)
+    sat = region_of_attraction(ctrl, 1e-7, rel_tol=1e-4)  # the saddle binds before the clip
+    assert sat.upper_verdict == "beyond_saddle"
+    assert sat.proved_level_J == pytest.approx(est.proved_level_J, rel=1e-3)
 
 
 def test_without_saturation_a_hardening_beam_is_global(ctrl):

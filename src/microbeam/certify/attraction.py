@@ -37,7 +37,7 @@ import flint
 import numpy as np
 
 from microbeam.control.lagrangian import ControlledLagrangian
-from microbeam.errors import ParameterError
+from microbeam.errors import ConvergenceError, ParameterError
 from microbeam.implement.saturation import LevelSet, SaturationRegion, lyapunov_level
 from microbeam.roots import brentq
 from microbeam.scaling import Scales
@@ -318,7 +318,8 @@ class AttractionEstimate:
     tau_max : float or None
         Saturation [N m].
     level_set : LevelSet or None
-        Today's estimate (:func:`~microbeam.implement.saturation.lyapunov_level`), with saturation.
+        Today's estimate (:func:`~microbeam.implement.saturation.lyapunov_level`), with saturation
+        (None where it fails, as on a softening beam whose energy does not grow along ``q_f``).
     simulated_q_f0_m : float or None
         The simulated region's extent along ``q_f0`` (:class:`SaturationRegion`), when given.
     proved_inside_simulated : bool or None
@@ -396,7 +397,13 @@ def region_of_attraction(ctrl: ControlledLagrangian, tau_max: float | None = Non
         raise ParameterError(f"region was simulated with tau_max = {region.impl.tau_max!r}, not {tau_max!r}.")
     law = _BallLaw(ctrl, tau_max)
     saddle = float(law.saddle().lower()) if law.k2 > 0 else math.inf
-    level = None if tau_max is None else lyapunov_level(ctrl, tau_max)
+    level = None
+    if tau_max is not None:
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):  # its search may overflow, then fail
+                level = lyapunov_level(ctrl, tau_max)
+        except (ConvergenceError, ParameterError):  # inputs checked above: its search along q_f
+            level = None  # assumes E-hat grows without bound, which a softening beam's does not
     lo, hi, verdict, boxes = 0.0, saddle, "beyond_saddle" if math.isfinite(saddle) else "none", 0
     if tau_max is None and not math.isfinite(saddle):
         # hardening beam, no clip: E-hat is radially unbounded and dE-hat/dt = -omega y^2 <= 0
