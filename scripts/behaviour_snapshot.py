@@ -134,6 +134,9 @@ INTENDED_CHANGES: dict[tuple[str, str], str | tuple[str, float]] = {
                                   "every other integration (0.1.0: 1e6), and the nominal device has two "
                                   "more fields (hub_radius, tip_mass), so a default spec hashes differently",
     ("sweep_random", ".spec_hash"): "as sweep_grid",
+    ("sweep_grid", "grid.zarr:+coord:state"): "issue 24 (CF metadata): the state dimension of x_final and "
+                                              "x_coarse has a coordinate (0..2N+1, named in flag_meanings)",
+    ("sweep_random", "random.zarr:+coord:state"): "as sweep_grid",
     ("sweep_grid", "grid.zarr:settling_time"): (
         "issue 14: the kernels' stage sums are generated with the tableau coefficients as literals "
         "(integrate/rk_codegen), which changes round-off; the settling time, found by root-finding on "
@@ -340,9 +343,10 @@ def diff_arrays(old: dict, new: dict, name: str, file: str) -> list[Difference]:
     """Differences of data variables: ``max |new - old| <= 1e-9 max |old|`` per variable (norm-wise)."""
     label = f"{name}:{file}"
     out = []
-    if set(old) != set(new):
-        out.append(Difference(file, f"{label}: variables differ: only old {sorted(set(old) - set(new))}, "
-                                    f"only new {sorted(set(new) - set(old))}"))
+    for k in sorted(set(old) - set(new)):  # one difference per variable, so each can be intended
+        out.append(Difference(f"{file}:-{k}", f"{label}: variable {k} is gone"))
+    for k in sorted(set(new) - set(old)):
+        out.append(Difference(f"{file}:+{k}", f"{label}: new variable {k}"))
     for k in sorted(set(old) & set(new)):
         a, b = np.asarray(old[k]), np.asarray(new[k])
         where = f"{file}:{k}"

@@ -126,6 +126,7 @@ CASES: list[tuple[str, list[str]]] = [
     ("spinup with too many modes", ["spinup", "--omega-s", "10", "--t-ramp", "15", "--modes", "41"]),
     ("certify: a delay without a sample rate", ["certify", "--uncertainty", "length=0.1", "--delay", "1e-7"]),
     ("certify: a counterexample", ["certify", "--uncertainty", "length=-0.1:0.0"]),
+    ("warm-up of an unknown engine form", ["warm-up", "--form", "scalar-rk45/one-mode"]),
 ]
 
 

@@ -35,10 +35,16 @@ length = { values = [0.0, 0.02] }
 
 
 def missing_attributes(ds: xr.Dataset) -> list[str]:
-    """``"name: attr"`` for every variable or coordinate without a nonempty ``units``/``long_name``."""
+    """``"name: attr"`` for every variable or coordinate without a nonempty ``units``/``long_name``.
+
+    A CF flag variable (``flag_values``/``flag_meanings``: ``status``, the ``state`` index) has no
+    units, and a variable whose unit changes along its ``state`` axis (``x_final``, ``x_coarse``)
+    gives it per state in ``state_units`` instead (docs/sweeps.md).
+    """
     out = []
     for name, var in {**ds.coords, **ds.data_vars}.items():
-        for attr in ("units", "long_name"):
+        unitless = "flag_values" in var.attrs or "state_units" in var.attrs
+        for attr in ("long_name",) if unitless else ("units", "long_name"):
             value = var.attrs.get(attr)
             if not isinstance(value, str) or not value.strip():
                 out.append(f"{name}: {attr}")

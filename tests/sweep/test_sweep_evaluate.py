@@ -345,8 +345,8 @@ q_theta0 = 0.5
                       omegabar=inp["omegabar"][i])
         ctrl = design_controlled_lagrangian(design, gains)
         x0 = initial_state(plant, q_f=inp["q_f0"][i], q_theta=inp["q_theta0"][i])
-        ds = simulate(plant, ctrl, x0, spec.t_end, method=spec.method, rtol=spec.rtol, atol=spec.atol,
-                      n_save=2)
+        ds = simulate(plant, ctrl, x0, spec.t_end, n_save=2,
+                      options=SolverOptions(method=spec.method, rtol=spec.rtol, atol=spec.atol))
         x = np.concatenate([ds.q_f.values, ds.q_theta.values[:, None], ds.qdot_f.values,
                             ds.qdot_theta.values[:, None]], axis=1)
         scale = np.abs(x).max(axis=0)

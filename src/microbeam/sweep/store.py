@@ -13,11 +13,10 @@ Layout (Zarr format 3, one group; ``xarray.open_zarr(path)`` opens it)::
       chunk_commits/         completion record: 0 = pending, 1 = committed
       chunk_digests/         CRC-32 of each output's values per chunk (chunk, output), format 2
 
-Every array is chunked along ``sample`` with the sweep's ``chunk_size``, so a sweep
-chunk owns exactly one Zarr chunk (one file) of every output array, and
-``chunk_commits`` has one file per sweep chunk. Zarr's local store writes each file
-to a temporary name and renames it (``os.replace``), so every file is either absent or
-complete. Committing chunk ``i`` is:
+Every array is chunked along ``sample`` with the sweep's ``chunk_size``, so a sweep chunk owns exactly
+one Zarr chunk (one file) of every output array, and ``chunk_commits`` has one file per sweep chunk.
+Zarr's local store writes each file to a temporary name and renames it (``os.replace``), so every file
+is either absent or complete. Committing chunk ``i`` is:
 
 1. write chunk ``i`` of every output array (any order; a crash here leaves chunk ``i``
    pending and its partial outputs are overwritten when it is recomputed);
@@ -26,24 +25,16 @@ complete. Committing chunk ``i`` is:
 4. write ``chunk_commits[i] = 1`` -- the commit point: one atomic rename -- and fsync it
    and its directory (:mod:`microbeam.sweep.store_integrity`).
 
-Hence a sweep killed at any moment, or cut by a power loss, loses at most the chunks in
-flight; ``--resume`` first checks every chunk against its commit record and digests
-(:meth:`SweepStore.repair`: a damaged chunk is recomputed, a complete chunk whose commit
-record was lost is re-committed, missing array metadata is restored, and each repair is
-reported), then recomputes exactly the chunks that are not committed and never rewrites
-an intact committed one (its files keep their modification times); a finished store holds
-every sample exactly once (``evaluated_index == sample``).
+Hence a sweep killed at any moment, or cut by a power loss, loses at most the chunks in flight;
+``--resume`` first checks every chunk against its commit record and digests (:meth:`SweepStore.repair`:
+a damaged chunk is recomputed, a complete chunk whose commit record was lost is re-committed, missing
+array metadata is restored, and each repair is reported), then recomputes exactly the chunks that are
+not committed and never rewrites an intact committed one (its files keep their modification times); a
+finished store holds every sample exactly once (``evaluated_index == sample``).
 
-The store itself is created in a temporary directory beside the final path, fsynced and
-renamed onto it once its metadata and inputs are complete, so a half-created store never
-appears under the final name; the leftovers of killed creations are removed by the next run
-(:func:`~microbeam.sweep.store_locks.remove_creation_leftovers`). While a sweep writes, it
-holds an exclusive ``flock`` on the store directory (released by the kernel if the process
-dies), so two sweeps cannot write to the same store at once. The creator takes that lock on
-the temporary directory the moment it exists (under a short lock of the parent directory) and
-keeps it through the rename, so sweeps started together on a new path never see an unlocked
-store: one creates and runs it, the others are refused in one line (or find it complete).
-Guarantees assume a local POSIX file system (atomic rename, fsync and flock honoured).
+A store is created atomically and written under an exclusive lock, so concurrent sweeps on one
+path never share it (:mod:`microbeam.sweep.store_locks`). Guarantees assume a local POSIX file
+system (atomic rename, fsync and flock honoured).
 """
 
 from __future__ import annotations

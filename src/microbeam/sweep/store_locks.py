@@ -4,6 +4,16 @@ A store is created in ``.NAME.<random>.creating`` beside its final path and rena
 the creator makes and ``flock``-s it under a lock of the parent directory
 (:func:`make_locked_creation_dir`), so a later or concurrent run removes exactly the leftovers of
 dead creators (:func:`remove_creation_leftovers`), never a directory being created.
+
+The store itself is created in a temporary directory beside the final path, fsynced and
+renamed onto it once its metadata and inputs are complete, so a half-created store never
+appears under the final name; the leftovers of killed creations are removed by the next run
+(:func:`~microbeam.sweep.store_locks.remove_creation_leftovers`). While a sweep writes, it
+holds an exclusive ``flock`` on the store directory (released by the kernel if the process
+dies), so two sweeps cannot write to the same store at once. The creator takes that lock on
+the temporary directory the moment it exists (under a short lock of the parent directory) and
+keeps it through the rename, so sweeps started together on a new path never see an unlocked
+store: one creates and runs it, the others are refused in one line (or find it complete).
 """
 
 from __future__ import annotations
