@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import flint
 import numpy as np
 
+from microbeam.certify.ball_law import BallLaw, ball
 from microbeam.control.lagrangian import ControlledLagrangian
 from microbeam.errors import ConvergenceError, ParameterError
 from microbeam.implement.saturation import LevelSet, SaturationRegion, lyapunov_level
@@ -43,92 +44,6 @@ from microbeam.roots import brentq
 from microbeam.scaling import Scales
 
 __all__ = ["AttractionEstimate", "LevelProof", "covering_box", "prove_level", "region_of_attraction"]
-
-
-def _b(x: float) -> flint.arb:
-    return flint.arb(float(x))
-
-
-def _sq(a: flint.arb) -> flint.arb:
-    """``a^2`` with a non-negative lower end (``a * a`` loses it when the ball contains 0)."""
-    if a.lower() >= 0 or a.upper() <= 0:
-        return a * a
-    m = a.abs_upper()
-    return flint.arb(0).union(m * m)
-
-
-def _product_upper(a: flint.arb, b: flint.arb) -> flint.arb:
-    """An upper bound of ``x y`` over ``x`` in a, ``y`` in b: the largest corner product.
-
-    Midpoint-radius multiplication overestimates a product of wide balls of known sign; the
-    bilinear ``x y`` takes its extremes at the corners, each product enclosed in a ball.
-    """
-    return max((x * y).upper() for x in (a.lower(), a.upper()) for y in (b.lower(), b.upper()))
-
-
-class _BallLaw:
-    """The design law's constants of eqs. (10)-(20) in balls, from the controller's exact floats."""
-
-    def __init__(self, ctrl: ControlledLagrangian, tau_max: float | None) -> None:
-        m = np.asarray(ctrl.model.mass_matrix, dtype=float)
-        g = ctrl.gains_si
-        m11, m12, m22 = _b(m[0, 0]), _b(m[0, 1]), _b(m[1, 1])
-        a1, a2, a3 = _b(g.a1), _b(g.a2), _b(g.a3)
-        self.k1, self.k2 = _b(ctrl.model.K1), _b(ctrl.model.K2)
-        self.eps, self.omega = _b(g.eps), _b(g.omega)
-        self.d = m11 * a1 + m12 * a2  # eq. (11)
-        self.c = (m11 * a2 + m12 * a3) / self.d
-        det_a = a1 * a3 - a2 * a2
-        self.mh = (a3 / det_a, -a2 / det_a, a1 / det_a)  # M-hat = inverse of eq. (10)
-        det_m = m11 * m22 - m12 * m12
-        minv_w = (-m12 / det_m, m11 / det_m)  # M^-1 W, W = (0, 1)
-        self.w = (self.mh[0] * minv_w[0] + self.mh[1] * minv_w[1],
-                  self.mh[1] * minv_w[0] + self.mh[2] * minv_w[1])  # W-hat of eq. (12)
-        alpha, beta = m12 * a1 + m22 * a2, m12 * a2 + m22 * a3  # row 2 of M M-hat^-1
-        self.alpha, self.k_s = alpha, self.eps * (alpha * self.c - beta)
-        self.tau = None if tau_max is None else _b(tau_max)
-        self.a = (a1, a3)
-
-    def saddle(self) -> flint.arb:
-        """``K1^2 / (4 K2 D)`` [J]: U-hat at the saddles ``q_f^2 = K1 / K2`` (``s = 0``)."""
-        return self.k1 * self.k1 / (4 * self.k2 * self.d)
-
-    def potential(self, qf: flint.arb, s: flint.arb) -> flint.arb:
-        """U-hat of eq. (19) in ``(q_f, s)``, ``s = q_theta - theta_d - c q_f`` (eq. 11)."""
-        x = _sq(qf)
-        return x * (self.k1 / 2 - self.k2 * x / 4) / self.d + self.eps * _sq(s) / 2
-
-    def kinetic(self, vf: flint.arb, vt: flint.arb) -> flint.arb:
-        """T-hat of eq. (18) as a sum of squares (its lower end stays >= 0 on any box)."""
-        h1, h12, h2 = self.mh
-        return (h1 * _sq(vf + h12 / h1 * vt) + (h2 - h12 * h12 / h1) * _sq(vt)) / 2
-
-    def u_es(self, qf: flint.arb, s: flint.arb) -> flint.arb:
-        """Energy-shaping torque of eq. (13), ``-alpha (K1 q_f - K2 q_f^3) / D + k_s s`` [N m]."""
-        return -self.alpha * qf * (self.k1 - self.k2 * _sq(qf)) / self.d + self.k_s * s
-
-    def rate_bound_ok(self, u: flint.arb, y: flint.arb) -> bool:
-        """Whether every clip case the balls allow has a rate certainly <= 0 (module docstring)."""
-        if self.tau is None:
-            return True  # -omega y^2
-        tau, om = self.tau, self.omega
-        v = u - om * y
-        if v.upper() > tau.lower():  # clipped at +tau_max possible: y <= (u - tau) / omega
-            yu = min(y.upper(), ((u - tau) / om).upper())
-            if yu >= y.lower() and not _product_upper(y.lower().union(yu), tau - u) <= 0:
-                return False
-        if v.lower() < -tau.upper():  # clipped at -tau_max possible: y >= (u + tau) / omega
-            yl = max(y.lower(), ((u + tau) / om).lower())
-            if yl <= y.upper() and not _product_upper(yl.union(y.upper()), -tau - u) <= 0:
-                return False
-        return True
-
-    def rate_clipped(self, u: flint.arb, y: flint.arb) -> flint.arb:
-        """dE-hat/dt where the clip is certainly active, ``y (+-tau_max - u)``; NaN otherwise."""
-        v = u - self.omega * y
-        if v > self.tau or v < -self.tau:
-            return y * ((self.tau if v > 0 else -self.tau) - u)
-        return flint.arb.nan()
 
 
 @dataclass(frozen=True)
@@ -176,8 +91,8 @@ def covering_box(ctrl: ControlledLagrangian, level_J: float,
     numpy.ndarray or None
         The half-widths [m, rad, m/s, rad/s]; None when ``c`` is not certainly below the saddle level.
     """
-    law = _BallLaw(ctrl, tau_max)
-    c = _b(level_J)
+    law = BallLaw(ctrl, tau_max)
+    c = ball(level_J)
     if law.k2 > 0 and not (c < law.saddle()):
         return None
     disc = law.k1 * law.k1 - 4 * law.k2 * c * law.d
@@ -239,11 +154,11 @@ def prove_level(ctrl: ControlledLagrangian, level_J: float, tau_max: float | Non
     half = covering_box(ctrl, level_J, tau_max)
     if half is None:
         return LevelProof(level_J, "beyond_saddle", 0)
-    law = _BallLaw(ctrl, tau_max)
+    law = BallLaw(ctrl, tau_max)
     sc = Scales.from_model(ctrl.model)
     s = np.asarray(sc.state, dtype=float)  # (q_f, q_theta, qdot_f, qdot_theta) units
-    c = _b(level_J)
-    unit = [_b(si) for si in s]
+    c = ball(level_J)
+    unit = [ball(si) for si in s]
     # half-widths rounded up to powers of two: every bisection is then exact in floating point
     r0 = [2.0 ** math.ceil(math.log2(h / si * (1 + 1e-9))) for h, si in zip(half, s, strict=True)]
     vel = [flint.arb(0, r0[i]) * unit[i] for i in (2, 3)]  # the whole velocity extent, never split
@@ -275,11 +190,11 @@ def prove_level(ctrl: ControlledLagrangian, level_J: float, tau_max: float | Non
     return LevelProof(level_J, "proved", n)
 
 
-def _witness(law: _BallLaw, c: flint.arb, mf: float, mt: float, unit: list) -> tuple[float, ...] | None:
+def _witness(law: BallLaw, c: flint.arb, mf: float, mt: float, unit: list) -> tuple[float, ...] | None:
     """A state at the box centre with a small velocity along -+W-hat where dE-hat/dt > 0 is proved."""
     if law.tau is None:
         return None
-    qf, sv = _b(mf) * unit[0], _b(mt) * unit[1]
+    qf, sv = ball(mf) * unit[0], ball(mt) * unit[1]
     pot = law.potential(qf, sv)
     u = law.u_es(qf, sv)
     if not (abs(u) > law.tau) or not (pot < c):
@@ -288,7 +203,7 @@ def _witness(law: _BallLaw, c: flint.arb, mf: float, mt: float, unit: list) -> t
     sign = -1.0 if u > 0 else 1.0
     for frac in (0.5, 0.1, 0.01):  # y = sign * frac * (|u| - tau) / omega keeps the clip active
         y = float((sign * frac * (abs(u) - law.tau) / law.omega).mid())
-        vf, vt = _b(float((law.w[0] / w2).mid()) * y), _b(float((law.w[1] / w2).mid()) * y)
+        vf, vt = ball(float((law.w[0] / w2).mid()) * y), ball(float((law.w[1] / w2).mid()) * y)
         e = pot + law.kinetic(vf, vt)
         rate = law.rate_clipped(u, law.w[0] * vf + law.w[1] * vt)
         if e < c and rate > 0:
@@ -395,7 +310,7 @@ def region_of_attraction(ctrl: ControlledLagrangian, tau_max: float | None = Non
         raise ParameterError(f"max_boxes = {max_boxes!r} must be an integer >= 1.")
     if region is not None and region.impl.tau_max != tau_max:
         raise ParameterError(f"region was simulated with tau_max = {region.impl.tau_max!r}, not {tau_max!r}.")
-    law = _BallLaw(ctrl, tau_max)
+    law = BallLaw(ctrl, tau_max)
     saddle = float(law.saddle().lower()) if law.k2 > 0 else math.inf
     level = None
     if tau_max is not None:
