@@ -19,12 +19,34 @@ __all__ = ["BallLaw", "ball", "product_upper", "square"]
 
 
 def ball(x: float) -> flint.arb:
-    """The exact float ``x`` as a ball of radius 0."""
+    """The exact float ``x`` as a ball of radius 0.
+
+    Parameters
+    ----------
+    x : float
+        The value.
+
+    Returns
+    -------
+    flint.arb
+        ``x`` exactly.
+    """
     return flint.arb(float(x))
 
 
 def square(a: flint.arb) -> flint.arb:
-    """``a^2`` with a non-negative lower end (``a * a`` loses it when the ball contains 0)."""
+    """``a^2`` with a non-negative lower end (``a * a`` loses it when the ball contains 0).
+
+    Parameters
+    ----------
+    a : flint.arb
+        The ball.
+
+    Returns
+    -------
+    flint.arb
+        An enclosure of ``a^2`` with lower end >= 0.
+    """
     if a.lower() >= 0 or a.upper() <= 0:
         return a * a
     m = a.abs_upper()
@@ -36,6 +58,16 @@ def product_upper(a: flint.arb, b: flint.arb) -> flint.arb:
 
     Midpoint-radius multiplication overestimates a product of wide balls of known sign; the
     bilinear ``x y`` takes its extremes at the corners, each product enclosed in a ball.
+
+    Parameters
+    ----------
+    a, b : flint.arb
+        The ranges of x and y.
+
+    Returns
+    -------
+    flint.arb
+        A ball whose upper end bounds ``x y`` from above.
     """
     return max((x * y).upper() for x in (a.lower(), a.upper()) for y in (b.lower(), b.upper()))
 
@@ -68,21 +100,67 @@ class BallLaw:
         return self.k1 * self.k1 / (4 * self.k2 * self.d)
 
     def potential(self, qf: flint.arb, s: flint.arb) -> flint.arb:
-        """U-hat of eq. (19) in ``(q_f, s)``, ``s = q_theta - theta_d - c q_f`` (eq. 11)."""
+        """U-hat of eq. (19) in ``(q_f, s)``, ``s = q_theta - theta_d - c q_f`` (eq. 11).
+
+        Parameters
+        ----------
+        qf, s : flint.arb
+            Modal deflection [m] and error coordinate s [rad].
+
+        Returns
+        -------
+        flint.arb
+            U-hat [J].
+        """
         x = square(qf)
         return x * (self.k1 / 2 - self.k2 * x / 4) / self.d + self.eps * square(s) / 2
 
     def kinetic(self, vf: flint.arb, vt: flint.arb) -> flint.arb:
-        """T-hat of eq. (18) as a sum of squares (its lower end stays >= 0 on any box)."""
+        """T-hat of eq. (18) as a sum of squares (its lower end stays >= 0 on any box).
+
+        Parameters
+        ----------
+        vf, vt : flint.arb
+            Modal and hub velocities [m/s, rad/s].
+
+        Returns
+        -------
+        flint.arb
+            T-hat [J].
+        """
         h1, h12, h2 = self.mh
         return (h1 * square(vf + h12 / h1 * vt) + (h2 - h12 * h12 / h1) * square(vt)) / 2
 
     def u_es(self, qf: flint.arb, s: flint.arb) -> flint.arb:
-        """Energy-shaping torque of eq. (13), ``-alpha (K1 q_f - K2 q_f^3) / D + k_s s`` [N m]."""
+        """Energy-shaping torque of eq. (13), ``-alpha (K1 q_f - K2 q_f^3) / D + k_s s`` [N m].
+
+        Parameters
+        ----------
+        qf, s : flint.arb
+            Modal deflection [m] and error coordinate s [rad].
+
+        Returns
+        -------
+        flint.arb
+            u_es [N m].
+        """
         return -self.alpha * qf * (self.k1 - self.k2 * square(qf)) / self.d + self.k_s * s
 
     def rate_bound_ok(self, u: flint.arb, y: flint.arb) -> bool:
-        """Whether every clip case the balls allow has a rate certainly <= 0 (module docstring)."""
+        """Whether every clip case the balls allow has a rate certainly <= 0 (module docstring).
+
+        Parameters
+        ----------
+        u : flint.arb
+            u_es [N m] on the box.
+        y : flint.arb
+            W-hat^T qdot on the box.
+
+        Returns
+        -------
+        bool
+            True when dE-hat/dt <= 0 is proved in every clip case.
+        """
         if self.tau is None:
             return True  # -omega y^2
         tau, om = self.tau, self.omega
@@ -98,7 +176,20 @@ class BallLaw:
         return True
 
     def rate_clipped(self, u: flint.arb, y: flint.arb) -> flint.arb:
-        """dE-hat/dt where the clip is certainly active, ``y (+-tau_max - u)``; NaN otherwise."""
+        """dE-hat/dt where the clip is certainly active, ``y (+-tau_max - u)``; NaN otherwise.
+
+        Parameters
+        ----------
+        u : flint.arb
+            u_es [N m].
+        y : flint.arb
+            W-hat^T qdot.
+
+        Returns
+        -------
+        flint.arb
+            dE-hat/dt [W], or NaN when the clip is not certainly active.
+        """
         v = u - self.omega * y
         if v > self.tau or v < -self.tau:
             return y * ((self.tau if v > 0 else -self.tau) - u)
