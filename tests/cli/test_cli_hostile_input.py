@@ -90,6 +90,15 @@ CASES = [
      "sweep.chunk_size to at least 5."),
     ("sweep spec nested 50,000 deep", ["sweep", "deepspec.toml", "--store", "d.zarr"],
      "deepspec.toml nests arrays or tables too deeply to be read"),
+    ("a 1e8 x 1e8 stability map (was ArrayMemoryError)",
+     ["map", "--x", "1.5", "1.95", "100000000", "--y", "0.8", "1.2", "100000000"],
+     "the stability map (100000000 x 100000000 gains) would need about"),
+    ("1e12 Monte Carlo samples (was ArrayMemoryError)",
+     ["montecarlo", "--param", "length=normal:0:0.01", "--samples", "1000000000000"],
+     "the Monte Carlo run (1000000000000 samples) would need about"),
+    ("a 1e9 x 1e9 rate map (was a hang)",
+     ["implement", "--map", "--fs", "1e5", "1e7", "1000000000", "--delay", "0", "1e-6", "1000000000"],
+     "the rate map (1000000000 x 1000000000 points) would need about"),
 ]
 
 

@@ -97,6 +97,15 @@ def _axes(ctx: typer.Context, given: dict, extra: list[str], is_map: bool) -> di
                 f"{flags[a]} {lo:g} {hi:g} {n:g} must be LO <= HI and a whole number N >= 1."
             )
         out[a] = (lo, hi, int(n))
+    if is_map:
+        from microbeam.sizing import check_memory
+
+        counts = [n for _, _, n in out.values()]
+        points = math.prod(float(n) for n in counts)
+        # the axes, the spectral radii and the per-point loop matrices built one row at a time
+        shape = " x ".join(map(str, counts))
+        check_memory(points * 64.0 + sum(counts) * 8.0, f"the rate map ({shape} points)",
+                     "use fewer points (the N of --fs/--delay LO HI N)")
     return out
 
 

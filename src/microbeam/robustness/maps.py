@@ -33,6 +33,7 @@ from microbeam.model.plant import check_uncertain_parameter
 from microbeam.progress import progress_bar
 from microbeam.robustness.critical import nearest_crossings, perturbed_plant
 from microbeam.robustness.ranges import check_delta_range
+from microbeam.sizing import check_memory
 
 if TYPE_CHECKING:  # xarray loads when a dataset is built
     import xarray as xr
@@ -119,6 +120,9 @@ def stability_map(
             raise ParameterError(f"values must be given for axes {tuple(axes)!r} (two arrays of gains).")
         values = (np.linspace(1.5, 1.95, 5), np.linspace(0.8, 1.2, 5))
     (ax0, ax1), (v0, v1) = _check_axes(axes, values)
+    # per map point: five float and two text results, two flags, the gain grids and the gains batch
+    check_memory(float(v0.size) * float(v1.size) * 200.0,
+                 f"the stability map ({v0.size} x {v1.size} gains)", "use fewer gain values (--x/--y counts)")
     check_uncertain_parameter(name, model)
     lo, hi = check_delta_range(delta_range)
     if n_grid < 5:

@@ -36,6 +36,7 @@ from microbeam.model.plant import Plant, check_uncertain_parameter
 from microbeam.progress import progress_bar
 from microbeam.robustness.confirm import NonlinearCheck, choose_samples, confirm_nonlinear
 from microbeam.robustness.distributions import INTERVALS, Distribution, Normal, TruncatedNormal, Uniform
+from microbeam.sizing import check_memory
 
 if TYPE_CHECKING:  # xarray loads when a dataset is built
     import xarray as xr
@@ -245,6 +246,9 @@ def monte_carlo(
 
     names = tuple(n for n in PARAMETER_NAMES if n in spec)
     dists = tuple(spec[n] for n in names)
+    # per sample: one column per parameter, their stacked copy, the decay rate and the verdict
+    check_memory(float(n_samples) * (2 * len(names) + 2) * 8.0, f"the Monte Carlo run ({n_samples} samples)",
+                 "use fewer samples (--samples); 1e5 gives the probability to about +-0.3 %")
     cols = []
     for name, dist in zip(names, dists, strict=True):
         ss = np.random.SeedSequence(int(seed), spawn_key=(PARAMETER_NAMES.index(name),))

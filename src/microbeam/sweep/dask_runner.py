@@ -82,7 +82,7 @@ def max_local_workers() -> int:
     int
         ``min(4 cores, memory / 0.5 GB)``, at least 1 (cores: those this process may run on).
     """
-    from microbeam.sweep.size import machine_memory
+    from microbeam.sizing import machine_memory
 
     try:
         cores = len(os.sched_getaffinity(0))

@@ -23,27 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from microbeam.errors import ConfigError
+from microbeam.sizing import machine_memory
 from microbeam.sweep.outputs import output_variables
 from microbeam.sweep.spec.reader import SweepSpec
 
-__all__ = ["MAX_CHUNKS", "bytes_per_sample", "check_sweep_size", "machine_memory"]
+__all__ = ["MAX_CHUNKS", "bytes_per_sample", "check_sweep_size"]
 
 #: Most chunks a sweep may have.
 MAX_CHUNKS = 100_000
-
-
-def machine_memory() -> int:
-    """Physical memory of this machine [bytes] (``sysconf``; 8 GiB where it is unknown).
-
-    Returns
-    -------
-    int
-        Bytes.
-    """
-    try:
-        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):
-        return 8 << 30
 
 
 def bytes_per_sample(spec: SweepSpec) -> int:
