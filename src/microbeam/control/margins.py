@@ -5,9 +5,10 @@ of :mod:`microbeam.control` (the paper's law of eq. 15, a tuned one, the N-mode 
 is linearised by :func:`~microbeam.implement.continuous.linear_loop` into ``x' = A x + B u``,
 ``u = K x``; the return ratio at the plant input is
 
-    L(s) = -K (sI - A)^-1 B                     (continuous),
-    L(z) = -K Sx (zI - Aa)^-1 Ba,  z = e^{j w T}  (sampled with its delay, ZOH,
-                                                  :mod:`microbeam.implement.sampling`).
+    L(s) = -K (sI - A)^-1 B                       continuous,
+    L(z) = -K Sx (zI - Aa)^-1 Ba,  z = e^{j w T}    sampled with its delay (ZOH),
+
+the sampled form from :mod:`microbeam.implement.sampling`.
 
 From ``L`` on the imaginary axis (or the unit circle):
 

@@ -2,7 +2,7 @@
 
 A model of the hub-beam system (eqs. 1-4) is chosen by five independent choices, each one a value
 of its own type so that "paper" the theory, "paper" the kinetics and "paper" the tuning family
-(:class:`microbeam.control.tune.space.GainFamily`) are three different things:
+(:class:`microbeam.control.tune.space.GainSpace`) are three different things:
 
 * :class:`Theory` - the potential energy (eq. 1 and its size-dependent relatives,
   :mod:`microbeam.model.theories`);
