@@ -10,6 +10,10 @@ __all__ = ["VERDICT_COLOURS", "plot_verdicts"]
 
 #: Colour of each leaf verdict.
 VERDICT_COLOURS = {"proved": "tab:green", "undecided": "tab:orange", "unstable": "tab:red"}
+#: What each colour means in the legend: a red leaf *holds* an unstable point (not every point of it is
+#: unstable), and the search stops at the first counterexample, so leaves it did not reach are undecided.
+_LEGEND = {"proved": "proved stable", "undecided": "undecided (or not examined)",
+           "unstable": "holds an unstable point"}
 
 
 def plot_verdicts(certificate, ax=None):
@@ -53,7 +57,7 @@ def plot_verdicts(certificate, ax=None):
         ax.set_ylabel(f"relative change of {u.names[1]} [-]")
     else:
         ax.set_yticks([])
-    handles = [Patch(facecolor=c, edgecolor="black", label=v) for v, c in VERDICT_COLOURS.items()]
+    handles = [Patch(facecolor=c, edgecolor="black", label=_LEGEND[v]) for v, c in VERDICT_COLOURS.items()]
     if ce is not None:
         handles.append(ax.lines[-1])
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
