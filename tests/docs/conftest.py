@@ -69,3 +69,40 @@ def chromium() -> str:
                         "(.ci/run installs it)")
         pytest.skip("no Chromium on this machine (apt-get install chromium)")
     return path
+
+
+_EXECUTE = """
+import sys
+import nbformat
+from nbclient import NotebookClient
+nb = nbformat.read(sys.argv[1], as_version=4)
+client = NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": sys.argv[2]}})
+client.execute()
+nbformat.write(nb, sys.argv[1])
+"""
+
+
+@pytest.fixture
+def execute_notebook(tmp_path):
+    """``execute_notebook(nb) -> nb``: run a notebook in a Jupyter kernel from a fresh process.
+
+    The kernel's client runs in its own process, not in pytest's: earlier tests (Dask clusters,
+    asyncio loops) leave event-loop state behind that an in-process nbclient may wait on forever.
+    ``MPLBACKEND`` is removed so that the kernel chooses its own (inline) backend.
+    """
+    import os
+    import subprocess
+    import sys
+
+    def _run(nb):
+        import nbformat
+
+        path = tmp_path / "notebook.ipynb"
+        nbformat.write(nb, path)
+        env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+        r = subprocess.run([sys.executable, "-c", _EXECUTE, str(path), str(tmp_path)], env=env,
+                           capture_output=True, text=True, timeout=900, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr[-4000:]
+        return nbformat.read(path, as_version=4)
+
+    return _run

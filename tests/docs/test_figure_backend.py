@@ -65,18 +65,15 @@ NOTEBOOK_CELLS = [
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning", "ignore::PendingDeprecationWarning")
-def test_a_notebook_shows_figures_and_progress_bars(ensure_packages, tmp_path, monkeypatch):
+def test_a_notebook_shows_figures_and_progress_bars(ensure_packages, execute_notebook):
     """In a Jupyter kernel with ``%matplotlib inline``: pyplot figures still show after importing the
     figures layer, a returned figure shows, and a progress bar is displayed (rich's notebook form)."""
     ensure_packages("nbformat", "nbclient", "ipykernel", "ipywidgets")
     import nbformat
-    from nbclient import NotebookClient
 
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell(c) for c in NOTEBOOK_CELLS]
-    monkeypatch.delenv("MPLBACKEND", raising=False)
-    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
-                   ).execute()
+    nb = execute_notebook(nb)
     outputs = [[o for o in c.outputs] for c in nb.cells]
     assert not [o for out in outputs for o in out if o.output_type == "error"], outputs
     assert "inline" in outputs[0][0]["data"]["text/plain"]

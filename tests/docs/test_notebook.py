@@ -13,16 +13,13 @@ NOTEBOOK = Path(__file__).resolve().parents[2] / "docs" / "tutorials" / "display
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning", "ignore::PendingDeprecationWarning")
 
 
-def test_example_notebook_executes(ensure_packages, tmp_path, monkeypatch):
+def test_example_notebook_executes(ensure_packages, execute_notebook, tmp_path):
     ensure_packages("nbformat", "nbclient", "ipykernel")
     import nbformat
-    from nbclient import NotebookClient
 
     nb = nbformat.read(NOTEBOOK, as_version=4)
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "commit it without outputs"
-    monkeypatch.delenv("MPLBACKEND", raising=False)  # the kernel chooses its own (inline) backend
-    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
-                   ).execute()
+    nb = execute_notebook(nb)
     html = {}
     for cell in nb.cells:
         if cell.cell_type != "code":
