@@ -84,3 +84,20 @@ def test_bad_input_exits_2_with_one_line(files, cli_error, argv, fragment) -> No
         args.append(a)
     cli_error(["sweep", *args], 2, fragment)
     assert not (files / "a.zarr").exists()
+
+
+def test_a_scheduler_that_cannot_be_reached_leaves_no_default_scheduler_behind(files, cli_error) -> None:
+    """A failed ``--scheduler`` connection must not leave dask's default scheduler set to it.
+
+    Regression: ``distributed.Client`` sets ``scheduler="dask.distributed"`` in its constructor
+    before it connects and never undoes it when the connection fails; every later netCDF write in
+    the process then took a distributed lock on the dead address and failed.
+    """
+    import dask
+
+    before = dask.config.get("scheduler", None)
+    cli_error(["sweep", str(files / "spec.toml"), "--store", str(files / "b.zarr"), "--scheduler", "no-port"],
+              2, "cannot connect to the Dask scheduler")
+    assert dask.config.get("scheduler", None) == before
+    xr.Dataset({"x": ("t", np.arange(3.0))}).to_netcdf(files / "after.nc")  # the write that failed in CI
+    assert xr.open_dataset(files / "after.nc")["x"].size == 3

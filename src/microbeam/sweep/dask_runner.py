@@ -139,7 +139,10 @@ def dask_client(cluster: int | None, scheduler: str | None) -> Iterator[Any]:
 
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="20s")
+            # set_as_default=False: the client is passed explicitly, never made the process's default
+            # scheduler; a default set by a Client whose connection fails is never undone and sends
+            # every later xarray write through a distributed lock on that dead address.
+            client = Client(scheduler, timeout="20s", set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
             raise ConfigError(
                 f"cannot connect to the Dask scheduler at --scheduler {scheduler!r} ({exc}); start one "
@@ -169,7 +172,7 @@ def dask_client(cluster: int | None, scheduler: str | None) -> Iterator[Any]:
             env=dict(THREAD_ENV),
             silence_logs=logging.ERROR,
         )
-    with lc, Client(lc) as client:
+    with lc, Client(lc, set_as_default=False) as client:
         yield client
 
 
