@@ -127,6 +127,10 @@ CASES: list[tuple[str, list[str]]] = [
     ("certify: a delay without a sample rate", ["certify", "--uncertainty", "length=0.1", "--delay", "1e-7"]),
     ("certify: a counterexample", ["certify", "--uncertainty", "length=-0.1:0.0"]),
     ("warm-up of an unknown engine form", ["warm-up", "--form", "scalar-rk45/one-mode"]),
+    ("study: no actuator limit in the study file", ["study", "notau.toml", "--out", "st"]),
+    ("study: a range that is not [lo, hi]", ["study", "badrange.toml", "--out", "st"]),
+    ("study --out names a file", ["study", "study.toml", "--out", "afile"]),
+    ("study: a missing study file", ["study", "none.toml", "--out", "st"]),
 ]
 
 
@@ -155,6 +159,10 @@ def prepare(tmp: Path) -> Path:
     (tmp / "modes50.toml").write_text("[model]\nmodes = 50\n")
     (tmp / "gains.json").write_text(json.dumps({"abar": [1, 1.8, 1], "epsbar": 1, "omegabar": 0.2}))
     (tmp / "afile").write_text("not json\n")
+    study = '[uncertainty]\nlength = [-0.1, 0.1]\n[hardware]\ntau_max = "100 pN*m"\nsample_rate = "2 MHz"\n'
+    (tmp / "study.toml").write_text(study)
+    (tmp / "notau.toml").write_text(study.replace('tau_max = "100 pN*m"\n', ""))
+    (tmp / "badrange.toml").write_text(study.replace("[-0.1, 0.1]", "0.1"))
     (tmp / "adir").mkdir()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
         for name in ("s.zarr", "damaged.zarr", "nocommits.zarr"):

@@ -6,14 +6,15 @@ registered here explicitly: :mod:`~microbeam.cli.model_cmd` (``model``, ``design
 :mod:`~microbeam.cli.spinup_cmd` (``spinup``),
 :mod:`~microbeam.cli.robustness_cmd` (``robustness``, ``montecarlo``, ``spillover``, ``map``),
 :mod:`~microbeam.cli.warmup_cmd` (``warm-up``, the engines' cache),
-:mod:`~microbeam.cli.certify_cmd` (``certify``) and :mod:`~microbeam.cli.sweep_cmd` (``sweep``);
+:mod:`~microbeam.cli.certify_cmd` (``certify``), :mod:`~microbeam.cli.study_cmd` (``study``) and
+:mod:`~microbeam.cli.sweep_cmd` (``sweep``);
 :mod:`~microbeam.cli.common` holds the shared options and helpers.
 
 Exit status (docs/cli.md): 0 success; 1 an operating-system error while working (disk
 full, ...); 2 bad flags or input, including output paths that cannot be written, checked
 before any work starts (one line on stderr, no traceback); 3 controller gains that violate
 eq. (26); 4 a simulation that did not reach its horizon (diverged or out of steps); ``certify``: 0 proved,
-3 counterexample, 4 undecided; 130
+3 counterexample, 4 undecided; ``study``: 0 certified, 3 not certified, 4 not settled; 130
 interrupted (Ctrl-C), with one line saying what was kept and how to go on.
 
 Help texts are printed without rich markup (``rich_markup_mode=None``), so units such as
@@ -35,6 +36,7 @@ from microbeam.cli.model_cmd import design_cmd, model_cmd
 from microbeam.cli.robustness_cmd import map_cmd, montecarlo_cmd, robustness_cmd, spillover_cmd
 from microbeam.cli.simulate_cmd import reproduce_cmd, simulate_cmd
 from microbeam.cli.spinup_cmd import spinup_cmd
+from microbeam.cli.study_cmd import study_cmd
 from microbeam.cli.sweep_cmd import sweep_cmd
 from microbeam.cli.tune_cmd import tune_cmd
 from microbeam.cli.warmup_cmd import warmup_cmd
@@ -63,6 +65,7 @@ COMMANDS = {
     "implement": implement_cmd,
     "warm-up": warmup_cmd,
     "certify": certify_cmd,
+    "study": study_cmd,
 }
 
 app = typer.Typer(

@@ -145,10 +145,8 @@ def tune_cmd(
             "--min-disk-margin", help="Constraint: balanced disk margin at the plant input (checked)."
         ),
     ] = None,
-    min_delay_margin: Annotated[
-        float | None,
-        typer.Option("--min-delay-margin", help="Constraint: delay margin at the plant input [s] (checked)."),
-    ] = None,
+    min_delay_margin: Annotated[float | None, typer.Option(
+        "--min-delay-margin", help="Constraint: delay margin at the plant input [s] (checked).")] = None,
     max_sample_rate: Annotated[
         float | None,
         typer.Option(
@@ -156,9 +154,11 @@ def tune_cmd(
             help="Constraint: sample-rate budget [Hz] for the minimum stable rate with --delay-samples.",
         ),
     ] = None,
-    delay_samples: Annotated[
-        float, typer.Option("--delay-samples", help="Computation delay [samples] of --max-sample-rate.")
-    ] = 0.0,
+    delay_samples: Annotated[float, typer.Option(
+        "--delay-samples", help="Computation delay [samples] of --max-sample-rate and --sample-rate.")] = 0.0,
+    sample_rate: Annotated[float | None, typer.Option(
+        "--sample-rate", help="The rate [Hz] the design will run at: search, score and prove it on the "
+                              "sampled loop at this rate with --delay-samples (docs/tuning.md).")] = None,
     bounds: Annotated[
         str | None,
         typer.Option(
@@ -238,6 +238,7 @@ def tune_cmd(
         min_delay_margin=min_delay_margin,
         max_sample_rate=max_sample_rate,
         delay_samples=delay_samples,
+        sample_rate_hz=sample_rate,
     )
     space = default_space("paper" if design_modes == 1 else "nmode").with_bounds(_bounds(bounds))
     theory = plant.theory

@@ -28,7 +28,7 @@ from microbeam.feedback import FeedbackLaw, embed_coordinates
 from microbeam.model.assembly import HubBeamModel
 from microbeam.scaling import Scales
 
-__all__ = ["LQR", "PD", "design_lqr", "design_pd"]
+__all__ = ["LQR", "PD", "LinearBaseline", "design_lqr", "design_pd"]
 
 
 def _check_model(model: HubBeamModel, what: str) -> None:
@@ -46,15 +46,30 @@ def _finite(name: str, value: float) -> float:
     return value
 
 
-class _LinearBaseline:
-    """Shared parts of the linear baselines: torque from a feedback law in design coordinates."""
+class LinearBaseline:
+    """Shared parts of the linear state-feedback designs: the law, its torque and the error state.
+
+    A subclass defines ``_design_gains() -> (kq, kv)`` in design coordinates (SI) and has the
+    attributes ``model`` (the design model) and ``target_angle`` [rad].
+    """
 
     model: HubBeamModel
     target_angle: float
     # subclasses define _design_gains() -> (kq, kv) in design coordinates
 
     def feedback_law(self, n_plant_modes: int | None = None) -> FeedbackLaw:
-        """The law on a plant with ``n_plant_modes`` modes (default: the design model's)."""
+        """The law on a plant with ``n_plant_modes`` modes (eq. 15 form: ``tau = kq.(q - q_ref) + kv.qdot``).
+
+        Parameters
+        ----------
+        n_plant_modes : int, optional
+            Modes of the plant (default: the design model's); the law reads the design coordinates.
+
+        Returns
+        -------
+        FeedbackLaw
+            The law in plant coordinates.
+        """
         n_plant_modes = self.model.n_modes if n_plant_modes is None else n_plant_modes
         p = embed_coordinates(self.model.n_modes, n_plant_modes)
         kq, kv = self._design_gains()
@@ -63,12 +78,30 @@ class _LinearBaseline:
         return FeedbackLaw(kq=kq @ p, kv=kv @ p, q_ref=q_ref @ p, cm=np.zeros(p.shape[1]))
 
     def tau(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Hub torque [N m] in design coordinates ``(..., N+1)``."""
+        """Hub torque [N m] in design coordinates.
+
+        Parameters
+        ----------
+        q, qdot : numpy.ndarray
+            ``(..., N+1)`` design coordinates [m, rad] and velocities.
+
+        Returns
+        -------
+        numpy.ndarray
+            The torque.
+        """
         return self.feedback_law().torque(q, qdot)
+
+    def _error_state(self, q: np.ndarray, qdot: np.ndarray) -> tuple[Scales, np.ndarray]:
+        """Scales and the nondimensional error state x~ = (q - q_ref, qdot) / units."""
+        sc = Scales.from_model(self.model)
+        q = np.array(q, dtype=float)
+        q[..., -1] -= self.target_angle
+        return sc, sc.to_nondim(np.concatenate([q, np.asarray(qdot, dtype=float)], axis=-1))
 
 
 @dataclass(frozen=True)
-class PD(_LinearBaseline):
+class PD(LinearBaseline):
     """Collocated PD on the hub angle (see the module docstring).
 
     Attributes
@@ -167,7 +200,7 @@ def design_pd(
 
 
 @dataclass(frozen=True, eq=False)
-class LQR(_LinearBaseline):
+class LQR(LinearBaseline):
     """Linear-quadratic regulator on the linearised design model (see the module docstring).
 
     Attributes
@@ -226,13 +259,6 @@ class LQR(_LinearBaseline):
         g = 2.0 * sc.energy * (y @ self.riccati) / sc.state
         n = self.model.n_dof
         return g[..., :n], g[..., n:]
-
-    def _error_state(self, q: np.ndarray, qdot: np.ndarray) -> tuple[Scales, np.ndarray]:
-        """Scales and the nondimensional error state x~ = (q - q_ref, qdot) / units."""
-        sc = Scales.from_model(self.model)
-        q = np.array(q, dtype=float)
-        q[..., -1] -= self.target_angle
-        return sc, sc.to_nondim(np.concatenate([q, np.asarray(qdot, dtype=float)], axis=-1))
 
     def describe(self) -> dict:
         """JSON-friendly description."""

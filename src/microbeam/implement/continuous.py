@@ -37,7 +37,7 @@ from microbeam.model.plant import Plant, as_plant
 from microbeam.roots import brentq
 from microbeam.scaling import Scales
 
-__all__ = ["DelayMargin", "LinearLoop", "delay_margin", "design_loop", "linear_loop"]
+__all__ = ["DelayMargin", "LinearLoop", "delay_margin", "design_loop", "feedback_row", "linear_loop"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,7 +142,7 @@ def linear_loop(plant: Plant | HubBeamModel, controller: Controller) -> LinearLo
     a_closed = loop.system.state_matrix()
     beta = np.asarray(loop.system.Minv) @ np.asarray(loop.system.b)  # M^-1 W in these units
     b = np.concatenate([np.zeros(n), beta])
-    k = beta @ (a_closed[n:, :] - a_open[n:, :]) / (beta @ beta)
+    k = feedback_row(a_open, a_closed, beta)
     return LinearLoop(
         a=a_open,
         b=b,
@@ -152,6 +152,31 @@ def linear_loop(plant: Plant | HubBeamModel, controller: Controller) -> LinearLo
         plant_system=plant_system,
         n_modes=p.n_modes,
     )
+
+
+def feedback_row(a_open: np.ndarray, a_closed: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """The gain row ``K`` with ``A_closed = A_open + B K`` (``B = (0, beta)``), stack-capable.
+
+    The law enters the velocity rows only, as ``beta K`` (eq. 15 acts through the hub torque), so
+    ``K = beta . (A_closed - A_open)[n:, :] / (beta . beta)`` exactly.
+
+    Parameters
+    ----------
+    a_open : numpy.ndarray
+        ``(..., 2n, 2n)`` open-loop state matrices.
+    a_closed : numpy.ndarray
+        ``(..., 2n, 2n)`` closed-loop state matrices (broadcast with ``a_open``).
+    beta : numpy.ndarray
+        ``(..., n)`` torque column of the velocity rows (``M^-1 W``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., 2n)`` gain rows.
+    """
+    n = beta.shape[-1]
+    diff = np.asarray(a_closed)[..., n:, :] - np.asarray(a_open)[..., n:, :]
+    return np.einsum("...i,...ij->...j", beta, diff) / np.sum(beta * beta, axis=-1)[..., None]
 
 
 def design_loop(controller: Controller) -> LinearLoop:

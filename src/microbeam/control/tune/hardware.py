@@ -108,13 +108,16 @@ def search_convergence(values: list[float], stopped_at_limit: list[bool]) -> dic
             "optimality": text}
 
 
-def certified_on(plant: Plant) -> dict:
-    """The model a tuning certificate holds for (continuous, linearised, the plant's modes).
+def certified_on(plant: Plant, sampled: dict | None = None) -> dict:
+    """The model a tuning certificate holds for (linearised, the plant's modes, continuous or sampled).
 
     Parameters
     ----------
     plant : Plant
         The plant of the certificate.
+    sampled : dict, optional
+        The sampled certificate (:func:`~microbeam.control.tune.sampled.sampled_certificate`): its
+        rate and delay; None: the continuous loop.
 
     Returns
     -------
@@ -127,5 +130,6 @@ def certified_on(plant: Plant) -> dict:
     if plant.n_modes == 1:
         note = ("the certificate holds for the one-mode model only; higher beam modes are not in it "
                 "(certify with --modes N on the plant the controller will drive)")
+    rate, delay = (None, None) if sampled is None else (sampled["sample_rate_hz"], sampled["delay_s"])
     return {"n_modes": plant.n_modes, "kinetics": m.kinetics, "nonlinearity": m.nonlinearity,
-            "linearised": True, "sample_rate_hz": None, "delay_s": None, "note": note}
+            "linearised": True, "sample_rate_hz": rate, "delay_s": delay, "note": note}

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from microbeam.closed_loop import linearize, nondim_system
+from microbeam.control.tune.goal import OBJECTIVES, TuneObjective, torque_samples
+from microbeam.control.tune.sampled import SampledPoints, sampled_decay, sampled_points, sampled_torque_peak
 from microbeam.control.tune.space import GainSpace
 from microbeam.control.tune.uncertainty import UncertaintySet
 from microbeam.errors import ParameterError
@@ -36,123 +38,8 @@ __all__ = [
     "torque_samples",
 ]
 
-#: The objectives of :func:`microbeam.control.tune.search.tune`.
-OBJECTIVES: tuple[str, ...] = ("decay", "size")
-
 #: Objective values: feasible designs lie in (-CLIP, CLIP); constraint violations above.
 CLIP, CONSTRAINT_BASE, INVALID_BASE = 19.0, 20.0, 40.0
-
-
-def torque_samples(periods: float) -> int:
-    """Samples of the peak-torque response: 100 per period of the first locked mode, plus one.
-
-    Parameters
-    ----------
-    periods : float
-        Horizon in periods.
-
-    Returns
-    -------
-    int
-        The number of equally spaced samples on ``[0, horizon]``.
-    """
-    return round(100 * periods) + 1
-
-
-def _optional_positive(name: str, value: float | None, *, allow_zero: bool = False) -> float | None:
-    if value is None:
-        return None
-    v = float(value)
-    if not (math.isfinite(v) and (v >= 0 if allow_zero else v > 0)):
-        raise ParameterError(f"{name} = {value!r} must be a finite number {'>= 0' if allow_zero else '> 0'}.")
-    return v
-
-
-@dataclass(frozen=True)
-class TuneObjective:
-    """The objective and constraints of the tuning (docs/tuning.md).
-
-    Parameters
-    ----------
-    kind : str
-        ``"decay"``: maximise the worst-case decay rate ``-max Re(lambda)`` over the set;
-        ``"size"``: maximise the scale r of the set ``r [lo, hi]`` on which the decay rate stays
-        >= ``min_decay``.
-    min_decay : float, optional
-        Required decay rate [1/s] (needed by ``"size"``; a constraint for ``"decay"``).
-    min_condition_margin : float, optional
-        Smallest margin of eqs. (22)-(26) (:class:`Condition.margin`, 1 for M-hat = M) [-].
-    max_peak_torque : float, optional
-        Largest ``|tau|`` [N m] of the nonlinear response of the nominal plant from
-        ``initial_deflection``.
-    initial_deflection : float
-        First modal coordinate q_1(0) [m] of that response (the paper's 1e-7 m).
-    torque_periods : float
-        Horizon of that response, in periods of the first locked mode.
-    min_damping_ratio : float, optional
-        Smallest damping ratio ``-Re(lambda) / |lambda|`` over the set [-].
-    max_feedback_gain : float, optional
-        Largest nondimensional feedback gain ``max |kq|, |kv|`` on the nominal plant (units of
-        :class:`~microbeam.scaling.Scales`) [-].
-    min_disk_margin : float, optional
-        Smallest balanced disk margin at the plant input [-] (checked on the result,
-        :mod:`microbeam.control.tune.hardware`).
-    min_delay_margin : float, optional
-        Smallest delay margin at the plant input [s] (checked on the result).
-    max_sample_rate : float, optional
-        Sample-rate budget [Hz]: the minimum stable sample rate with ``delay_samples`` must not
-        exceed it (checked on the result).
-    delay_samples : float
-        Computation delay [samples] of that minimum rate (>= 0).
-    """
-
-    kind: str = "decay"
-    min_decay: float | None = None
-    min_condition_margin: float | None = None
-    max_peak_torque: float | None = None
-    initial_deflection: float = 1e-7
-    torque_periods: float = 3.0
-    min_damping_ratio: float | None = None
-    max_feedback_gain: float | None = None
-    min_disk_margin: float | None = None
-    min_delay_margin: float | None = None
-    max_sample_rate: float | None = None
-    delay_samples: float = 0.0
-
-    def __post_init__(self) -> None:
-        if self.kind not in OBJECTIVES:
-            raise ParameterError(f"--objective {self.kind!r} is unknown; use one of {', '.join(OBJECTIVES)}.")
-        if self.kind == "size" and self.min_decay is None:
-            raise ParameterError(
-                "--objective size needs --min-decay R (the decay rate [1/s] the whole set "
-                "must keep), e.g. --min-decay 1000."
-            )
-        if self.kind == "decay" and self.min_decay is not None:
-            raise ParameterError(
-                f"--min-decay {self.min_decay!r} is the requirement of --objective size; the "
-                f"decay objective maximises the rate itself, so drop --min-decay or use "
-                f"--objective size."
-            )
-        _optional_positive("min_decay", self.min_decay, allow_zero=True)
-        _optional_positive("min_condition_margin", self.min_condition_margin)
-        _optional_positive("max_peak_torque", self.max_peak_torque)
-        _optional_positive("torque_periods", self.torque_periods)
-        _optional_positive("max_feedback_gain", self.max_feedback_gain)
-        for name in ("min_disk_margin", "min_delay_margin", "max_sample_rate"):
-            _optional_positive(name, getattr(self, name))
-        _optional_positive("delay_samples", self.delay_samples, allow_zero=True)
-        d = float(self.initial_deflection)
-        if not (math.isfinite(d) and d != 0.0):
-            raise ParameterError(
-                f"initial_deflection = {self.initial_deflection!r} m must be finite and nonzero, e.g. 1e-7."
-            )
-        z = self.min_damping_ratio
-        if z is not None and not (0.0 < float(z) < 1.0):
-            raise ParameterError(f"min_damping_ratio = {z!r} must lie in (0, 1).")
-
-    def to_dict(self) -> dict:
-        """JSON-friendly dict."""
-        return dict(self.__dict__)
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,6 +105,7 @@ class TuneProblem:
                 f"The paper's gain family is designed on one mode; the design model has "
                 f"{self.model.n_modes}: use --design-modes 1, or the N-mode family."
             )
+        object.__setattr__(self, "_sampled", {})
         if self.plant.n_modes < self.model.n_modes:
             raise ParameterError(
                 f"--modes {self.plant.n_modes} is smaller than --design-modes "
@@ -273,12 +161,19 @@ class TuneProblem:
         if ok.size:
             ctrl = self.space.design(self.model, self.space.to_gains(np.repeat(x[ok], n_s, axis=0)))
             lanes = plants.take(np.tile(np.arange(n_s), ok.size)) if plants.batch_shape else plants
-            ev = linearize(lanes, ctrl).eigenvalues.reshape(ok.size, n_s, -1)
+            lin = linearize(lanes, ctrl)
+            ev = lin.eigenvalues.reshape(ok.size, n_s, -1)
             decay[ok] = -ev.real.max(axis=-1)
             with np.errstate(invalid="ignore", divide="ignore"):
                 damping[ok] = np.nan_to_num(np.min(-ev.real / np.abs(ev), axis=-1), nan=0.0)
+            nominal = self.space.design(self.model, self.space.to_gains(x[ok]))
+            one = self.space.design(self.model, self.space.to_gains(x[ok[0]]))  # the family's set point
+            if self.objective.sample_rate_hz is not None:
+                a_nd = np.asarray(lin.state_matrix_nondim)
+                decay[ok] = sampled_decay(self.sampled_at(points, plants, one),
+                                          a_nd.reshape(ok.size, n_s, *a_nd.shape[-2:]))
             if torque is not None or gain is not None:
-                t_ok, g_ok = self.nominal_response(self.space.design(self.model, self.space.to_gains(x[ok])))
+                t_ok, g_ok = self.nominal_response(nominal, one)
                 if torque is not None:
                     torque[ok] = t_ok
                 if gain is not None:
@@ -293,18 +188,48 @@ class TuneProblem:
             n_linearised=int(ok.size * n_s),
         )
 
-    def nominal_response(self, controllers) -> tuple[np.ndarray, np.ndarray]:
+    def sampled_at(self, points: np.ndarray, plants: Plant, controller) -> SampledPoints:
+        """The sampled plants of the points at ``objective.sample_rate_hz`` (built once per points).
+
+        Parameters
+        ----------
+        points : numpy.ndarray
+            ``(S, d)`` relative changes.
+        plants : Plant
+            Their plants (:meth:`plants_at`).
+        controller : controller
+            Any design of the family (its set point).
+
+        Returns
+        -------
+        SampledPoints
+            The S sampled open-loop plants.
+        """
+        key = (np.asarray(points, dtype=float).tobytes(), np.shape(points))
+        if key not in self._sampled:
+            o = self.objective
+            self._sampled[key] = sampled_points(plants, controller, o.sample_rate_hz, o.delay_samples,
+                                                initial_deflection=o.initial_deflection,
+                                                torque_periods=o.torque_periods)
+        return self._sampled[key]
+
+    def nominal_response(self, controllers, one=None) -> tuple[np.ndarray, np.ndarray]:
         """Peak torque [N m] of the nominal nonlinear response and largest nondimensional gain.
 
         Parameters
         ----------
         controllers : controller
             A batch of P controllers designed on :attr:`model`.
+        one : controller, optional
+            One design of the family (its set point fixes the sampled plant; default the first
+            of ``controllers`` when they are not a batch).
 
         Returns
         -------
         tuple of numpy.ndarray
-            ``(peak |tau| (P,), max |kq|, |kv| (P,))``; the peak is inf where the run failed. The
+            ``(peak |tau| (P,), max |kq|, |kv| (P,))``; the peak is inf where the run failed. With
+            ``objective.sample_rate_hz`` the peak is that of the commanded samples of the sampled
+            linearised loop (:func:`~microbeam.control.tune.sampled.sampled_torque_peak`). The
             peak is taken over :func:`torque_samples` equally spaced samples (dense output of the
             lane-batched engine), with the law's own torque (:meth:`FeedbackLaw.torque`, a general
             cubic term included): the samples :func:`~microbeam.control.tune.scores.nominal_peak_torque`
@@ -319,6 +244,11 @@ class TuneProblem:
         if self.objective.max_peak_torque is None:
             return np.full(gain.shape, np.nan), gain
         o = self.objective
+        if o.sample_rate_hz is not None:  # the commanded samples of the sampled linearised loop
+            nominal = np.zeros((1, self.uncertainty.dimension))
+            sp = self.sampled_at(nominal, self.plant, controllers if one is None else one)
+            a_nd = np.asarray(linearize(self.plant, controllers).state_matrix_nondim)
+            return sampled_torque_peak(sp, a_nd.reshape(-1, *a_nd.shape[-2:])), gain
         y0 = loop.scales.to_nondim(initial_state(self.plant, o.initial_deflection))
         s_end = 2.0 * math.pi * o.torque_periods
         summ = integrate_batch(

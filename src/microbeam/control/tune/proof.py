@@ -95,8 +95,9 @@ def prove_design(plant: Plant, controller: Controller, uncertainty: UncertaintyS
     uncertainty : UncertaintySet
         The certified set of relative changes (eq. 28).
     objective : TuneObjective
-        Its ``max_sample_rate`` [Hz] and ``delay_samples`` select the sampled loop: proved at that
-        rate with the delay ``delay_samples / max_sample_rate`` [s].
+        Its ``sample_rate_hz`` [Hz] (the rate the design runs at) selects the sampled loop alone,
+        proved at that rate with the delay ``delay_samples / sample_rate_hz`` [s]; otherwise the
+        continuous loop is proved, and the sampled loop too at ``max_sample_rate`` when given.
     max_boxes : int
         Most sub-boxes enclosed for each loop (>= 1); what is left is undecided.
 
@@ -113,7 +114,10 @@ def prove_design(plant: Plant, controller: Controller, uncertainty: UncertaintyS
     check_proof_boxes(max_boxes)
     t0 = time.perf_counter()
     runs = [("continuous", None, None)]
-    if objective.max_sample_rate is not None:
+    if objective.sample_rate_hz is not None:  # the loop it will drive, only
+        rate = float(objective.sample_rate_hz)
+        runs = [("sampled", rate, float(objective.delay_samples) / rate)]
+    elif objective.max_sample_rate is not None:
         rate = float(objective.max_sample_rate)
         runs.append(("sampled", rate, float(objective.delay_samples) / rate))
     loops = []

@@ -66,6 +66,11 @@ class TuneResult(HtmlRepr):
     proof : dict or None
         The rigorous proof of the design over :attr:`certified_set`
         (:func:`~microbeam.control.tune.proof.prove_design`); None with ``proof=False``.
+    sampled : dict or None
+        With ``objective.sample_rate_hz``: the certificate of the sampled loop at that rate with its
+        delay over :attr:`certified_set`
+        (:func:`~microbeam.control.tune.sampled.sampled_certificate`); its worst decay is then the
+        result's ``worst_case_decay_rate_1_s`` (the loop the design will drive).
     """
 
     gains: object
@@ -88,10 +93,13 @@ class TuneResult(HtmlRepr):
     seconds: float
     seed: int
     proof: dict | None = None
+    sampled: dict | None = None
 
     @property
     def worst_case_decay_rate(self) -> float:
-        """Certified worst-case decay rate over the certified set [1/s]."""
+        """Certified worst-case decay rate over the certified set [1/s] (of the sampled loop if tuned so)."""
+        if self.sampled is not None:
+            return float(self.sampled["worst_case_decay_rate_1_s"])
         return self.certificate.worst_case_decay_rate
 
     def to_dict(self) -> dict:
@@ -102,9 +110,10 @@ class TuneResult(HtmlRepr):
             "family": self.space.family,
             "gains": self.gains.to_dict(),
             "gains_si": self.controller.gains_si.to_dict(),
-            "worst_case_decay_rate_1_s": cert.worst_case_decay_rate,
-            "worst_case_point": cert.worst_case_point,
-            "certified_on": certified_on(self.plant),
+            "worst_case_decay_rate_1_s": self.worst_case_decay_rate,
+            "worst_case_point": (cert.worst_case_point if self.sampled is None
+                                 else self.sampled["worst_case_point"]),
+            "certified_on": certified_on(self.plant, self.sampled),
             "converged": self.search.get("converged"),
             "optimality": self.search.get("optimality"),
             "nonlinear_confirmation": None if cert.nonlinear is None else cert.nonlinear.to_dict(),
@@ -132,6 +141,9 @@ class TuneResult(HtmlRepr):
             "defaults": self.defaults,
             "describe": self.controller.describe(),
             **({} if self.proof is None else {"proof": self.proof}),
+            **({} if self.sampled is None else {
+                "sampled_certificate": self.sampled,
+                "continuous_worst_case_decay_rate_1_s": cert.worst_case_decay_rate}),
         }
 
     @filldoc

@@ -27,6 +27,7 @@ from microbeam.control.tune.hardware import hardware_constraints, search_converg
 from microbeam.control.tune.objective import TuneObjective, TuneProblem
 from microbeam.control.tune.proof import DEFAULT_PROOF_BOXES, check_proof_boxes, prove_design
 from microbeam.control.tune.result import TuneResult
+from microbeam.control.tune.sampled import sampled_certificate
 from microbeam.control.tune.scores import decay_scores, nominal_peak_torque, size_scores
 from microbeam.control.tune.set_certificate import certify
 from microbeam.control.tune.space import GainSpace, default_space
@@ -332,6 +333,12 @@ def tune(
         peak = nominal_peak_torque(problem.plant, ctrl, obj.initial_deflection, obj.torque_periods)
         advance(1)
         proved = prove_design(problem.plant, ctrl, cset, obj, max_boxes=proof_boxes) if proof else None
+        sampled = None
+        if obj.sample_rate_hz is not None:
+            from microbeam.implement.implementation import Implementation
+
+            hw = Implementation(rate_hz=obj.sample_rate_hz, delay_samples=obj.delay_samples)
+            sampled = sampled_certificate(problem.plant, ctrl, cset, hw, n_grid=certificate_grid)
         advance(1)
     check = space.check(model, gains)
     constraints = _constraints(obj, check, cert, peak, problem.nominal_response(ctrl)[1])
@@ -370,4 +377,5 @@ def tune(
         seconds=time.perf_counter() - t0,
         seed=seed,
         proof=proved,
+        sampled=sampled,
     )
