@@ -34,26 +34,26 @@ class Criterion:
 
     Attributes
     ----------
-    key : str
-        The JSON key of the value.
-    label : str
-        Short label.
-    unit : str
-        Unit of the value.
-    larger : bool
-        Whether a larger score is better.
     path : tuple of str
         Keys from a row of ``comparison.designs`` to the value.
+    label, unit : str
+        A short label; the value's unit.
+    larger : bool
+        Whether a larger score is better.
     magnitude : bool
         Rank by the absolute value (a gain margin in dB: -3 dB is as far from 0 dB as +3 dB).
     """
 
-    key: str
+    path: tuple[str, ...]
     label: str
     unit: str
     larger: bool
-    path: tuple[str, ...]
     magnitude: bool = False
+
+    @property
+    def key(self) -> str:
+        """The value's JSON key (the last of :attr:`path`)."""
+        return self.path[-1]
 
     def value(self, row: dict):
         """The JSON value of a row (None where the row or a part of the path is missing).
@@ -73,35 +73,35 @@ class Criterion:
             v = v.get(k) if isinstance(v, dict) else None
         return v
 
-    def score(self, row: dict) -> float:
-        """The value as a float to rank by (NaN where missing; ``|value|`` when :attr:`magnitude`).
+    def score(self, value) -> float:
+        """A value as the float to rank by: NaN where missing, ``|value|`` when :attr:`magnitude`.
 
         Parameters
         ----------
-        row : dict
-            One design of ``comparison.designs``.
+        value : object
+            The JSON value of a row (:meth:`value`).
 
         Returns
         -------
         float
             The score.
         """
-        x = json_number(self.value(row))
+        x = json_number(value)
         return abs(x) if self.magnitude else x
 
 
 #: The criteria of a study's comparison, in the order of the report's columns.
 COMPARISON_CRITERIA: tuple[Criterion, ...] = (
-    Criterion("worst_case_decay_rate_1_s", "worst-case decay", "1/s", True, ("worst_case_decay_rate_1_s",)),
-    Criterion("gain_margin_db", "gain margin", "dB", True, ("margins", "gain_margin_db"), magnitude=True),
-    Criterion("phase_margin_deg", "phase margin", "deg", True, ("margins", "phase_margin_deg")),
-    Criterion("disk_margin", "disk margin", "1", True, ("margins", "disk_margin")),
-    Criterion("delay_margin_s", "delay margin", "s", True, ("margins", "delay_margin_s")),
-    Criterion("min_sample_rate_hz", "min. sample rate", "Hz", False, ("min_sample_rate_hz",)),
-    Criterion("peak_torque_N_m", "peak torque", "N m", False, ("peak_torque_N_m",)),
-    Criterion("rms_tip_deflection_m", "noise RMS tip", "m", False, ("noise_rms", "rms_tip_deflection_m")),
-    Criterion("rms_torque_N_m", "noise RMS torque", "N m", False, ("noise_rms", "rms_torque_N_m")),
-    Criterion("level_set_q_f0_m", "saturation region", "m", True, ("saturation_region", "level_set_q_f0_m")),
+    Criterion(("worst_case_decay_rate_1_s",), "worst-case decay", "1/s", True),
+    Criterion(("margins", "gain_margin_db"), "gain margin", "dB", True, magnitude=True),
+    Criterion(("margins", "phase_margin_deg"), "phase margin", "deg", True),
+    Criterion(("margins", "disk_margin"), "disk margin", "1", True),
+    Criterion(("margins", "delay_margin_s"), "delay margin", "s", True),
+    Criterion(("min_sample_rate_hz",), "min. sample rate", "Hz", False),
+    Criterion(("peak_torque_N_m",), "peak torque", "N m", False),
+    Criterion(("noise_rms", "rms_tip_deflection_m"), "noise RMS tip", "m", False),
+    Criterion(("noise_rms", "rms_torque_N_m"), "noise RMS torque", "N m", False),
+    Criterion(("saturation_region", "level_set_q_f0_m"), "saturation region", "m", True),
 )
 
 
@@ -155,13 +155,10 @@ def decay_over_set(deltas: dict[str, np.ndarray], decay: dict[str, np.ndarray], 
                                  f"shapes {np.shape(deltas[k])} and {np.shape(decay[k])}.")
     fig = Figure(figsize=(6.8, 4.2), layout="constrained")
     ax = fig.add_subplot()
-    peak = max((float(np.nanmax(np.abs(v))) for v in decay.values() if np.isfinite(v).any()), default=0.0)
-    f, unit = si_prefix(peak, "1/s")
-    unit = {"k1/s": "1e3/s", "M1/s": "1e6/s"}.get(unit, unit)
     for k in deltas:
         d = np.asarray(deltas[k], dtype=float)
         order = np.argsort(d)
-        ax.plot(100 * d[order], np.asarray(decay[k], dtype=float)[order] / f, marker=".", ms=3, label=k)
+        ax.plot(100 * d[order], np.asarray(decay[k], dtype=float)[order], marker=".", ms=3, label=k)
     ax.axhline(0.0, color="k", lw=0.9)
     lo, hi = ax.get_ylim()
     lo = min(lo, -0.08 * (hi - lo))
@@ -169,7 +166,7 @@ def decay_over_set(deltas: dict[str, np.ndarray], decay: dict[str, np.ndarray], 
     ax.set_ylim(lo, hi)
     ax.text(0.01, 0.02, "unstable below 0", transform=ax.transAxes, color="#cf222e", fontsize=8, va="bottom")
     ax.set_xlabel(f"relative change of {name} [%]")
-    ax.set_ylabel(f"decay rate [{unit}]")
+    ax.set_ylabel("decay rate [1/s]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return fig
@@ -270,7 +267,7 @@ def comparison_bars(rows: list[dict]) -> Figure:
         raise ParameterError("comparison_bars needs a non-empty list of design rows, each with a 'name'.")
     groups = []
     for c in COMPARISON_CRITERIA:
-        v = np.array([c.score(r) for r in rows])
+        v = np.array([c.score(c.value(r)) for r in rows])
         rel = _relative(v, c.larger)
         if np.isfinite(rel).any():
             groups.append((c, v, rel))

@@ -37,16 +37,7 @@ from microbeam.errors import ParameterError
 from microbeam.figures.study import COMPARISON_CRITERIA, json_number
 from microbeam.io import to_jsonable
 from microbeam.model.params import Device
-from microbeam.report.html import (
-    BASE_CSS,
-    figure_element,
-    json_script,
-    kv_rows,
-    meta_table,
-    page,
-    table,
-    write_page,
-)
+from microbeam.report import html as rh
 
 __all__ = ["STUDY_FIGURE_CAPTIONS", "render_study_report", "write_study_report"]
 
@@ -59,7 +50,7 @@ STUDY_FIGURE_CAPTIONS = {
     "comparison_bars": "The designs compared, each criterion relative to the best design (1 = best).",
 }
 
-_CSS = BASE_CSS + """
+_CSS = rh.BASE_CSS + """
 .verdict{font-size:1.15em;padding:0.6em 0.8em;background:#f6f8fa;border-left:4px solid #0969da}
 .box{border:1px solid #d0d7de;border-radius:6px;padding:0.3em 1em;margin:0.8em 0;background:#fbfcfd}
 .undecided{color:#9a6700;font-weight:bold}.best{background:#dafbe1;font-weight:bold}
@@ -141,8 +132,8 @@ def _gains(gains: dict) -> str:
     if isinstance(g.get("abar"), list | tuple):
         g = {**{f"abar{i + 1}": a for i, a in enumerate(g.pop("abar"))}, **g}
     rows = [(f"<code>{html.escape(k)}</code>", _value(v), html.escape(r[2]), html.escape(r[3]))
-            for (k, v), r in zip(g.items(), kv_rows(g), strict=True)]
-    return table(("gain", "value", "unit", "meaning"), rows, id="gains")
+            for (k, v), r in zip(g.items(), rh.kv_rows(g), strict=True)]
+    return rh.table(("gain", "value", "unit", "meaning"), rows, id="gains")
 
 
 def _certified_on(c: dict, proof: dict | None) -> str:
@@ -160,8 +151,8 @@ def _certified_on(c: dict, proof: dict | None) -> str:
                               if c.get("linearised") else None)),
     ]
     note = f"<p>{html.escape(c['note'])}</p>" if c.get("note") else ""
-    return (f'<div class="box" id="certified-on"><h3>Certified on</h3>'
-            f"{table(('model', 'value'), [(html.escape(a), b) for a, b in rows])}{note}{_proof(proof)}</div>")
+    model = rh.table(("model", "value"), [(html.escape(a), b) for a, b in rows])
+    return f'<div class="box" id="certified-on"><h3>Certified on</h3>{model}{note}{_proof(proof)}</div>'
 
 
 def _proof(proof: dict | None) -> str:
@@ -178,8 +169,8 @@ def _proof(proof: dict | None) -> str:
              _value(lp.get("undecided_volume")), _value(lp.get("seconds"))) for k, lp in loops.items()]
     return (f'<p id="proof" data-verdict="{html.escape(v)}"><b>Proof:</b> '
             f'<span class="{_PROOF_CLASS.get(v, "")}">{html.escape(v)}</span>{html.escape(extra)}.</p>'
-            + (table(("loop", "verdict", "boxes", "undecided volume [1]", "time [s]"), rows, id="proof-loops")
-               if rows else ""))
+            + (rh.table(("loop", "verdict", "boxes", "undecided volume [1]", "time [s]"), rows,
+                        id="proof-loops") if rows else ""))
 
 
 def _answer(s: dict) -> str:
@@ -222,13 +213,13 @@ def _hardware(s: dict) -> str:
         ("delay margin [s] against its minimum", m.get("delay_margin_s"), hw.get("min_delay_margin_s"),
          False),
     )]
-    out = table(("quantity", "design", "rule", "limit", "verdict"), rows, id="hardware")
+    out = rh.table(("quantity", "design", "rule", "limit", "verdict"), rows, id="hardware")
     cons = (s["design"].get("constraints") or {}).items()
     crow = [(f"<code>{html.escape(k)}</code>", _value(c.get("limit")), _value(c.get("value")),
              _verdict(c.get("holds"))) for k, c in cons]
     if crow:
         out += "<p>Constraints of the synthesis, as the tuner checked them:</p>" + \
-            table(("constraint", "limit", "value", "verdict"), crow, id="constraints")
+            rh.table(("constraint", "limit", "value", "verdict"), crow, id="constraints")
     return out
 
 
@@ -237,7 +228,7 @@ def _comparison(c: dict) -> str:
     cols = [k for k in COMPARISON_CRITERIA if any(k.value(r) is not None for r in designs)]
     best = {}
     for k in cols:
-        scores = [k.score(r) for r in designs]
+        scores = [k.score(k.value(r)) for r in designs]
         ok = [x for x in scores if not math.isnan(x)]
         best[k.key] = (max(ok) if k.larger else min(ok)) if ok else None
     head = ("design", "stable on the set", *(
@@ -250,11 +241,11 @@ def _comparison(c: dict) -> str:
         for k in cols:
             v = k.value(r)
             text = _decay(v) if k.key == "worst_case_decay_rate_1_s" else _value(v)
-            if best[k.key] is not None and k.score(r) == best[k.key]:
+            if best[k.key] is not None and k.score(v) == best[k.key]:
                 text = f'<span class="best" data-best="true">{text} (best)</span>'
             cells.append(text)
         rows.append(tuple(cells))
-    body = table(head, rows, id="comparison")
+    body = rh.table(head, rows, id="comparison")
     verdicts = c.get("verdicts") or []
     said = "".join(f"<li>{html.escape(v)}</li>" for v in verdicts) if verdicts else \
         f"<li>No other design beats {html.escape(str(ref))} on any row.</li>"
@@ -276,7 +267,8 @@ def _confirmation(conf: dict | None) -> str:
             ("reason", html.escape(_text(conf.get("reason"))))]
     return (f'<p id="confirmation" class="{"success" if ok else "failure"}" data-ok="{str(ok).lower()}">'
             f'{_verdict(ok, "success", "failure")}: {html.escape(head)}</p>'
-            + table(("quantity", "value"), [(html.escape(a), b) for a, b in rows], id="confirmation-table"))
+            + rh.table(("quantity", "value"), [(html.escape(a), b) for a, b in rows],
+                       id="confirmation-table"))
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
@@ -291,8 +283,8 @@ def _kv(d: dict | None, element_id: str, units: dict | None = None) -> str:
         return f'<p id="{element_id}">Not computed.</p>'
     flat = _flat(d)
     rows = [(r[0], _value(v), r[2], r[3])
-            for v, r in zip(flat.values(), kv_rows(flat, units), strict=True)]
-    return table(("quantity", "value", "unit", "meaning"), rows, id=element_id)
+            for v, r in zip(flat.values(), rh.kv_rows(flat, units), strict=True)]
+    return rh.table(("quantity", "value", "unit", "meaning"), rows, id=element_id)
 
 
 def _inputs(st: dict) -> str:
@@ -305,7 +297,7 @@ def _inputs(st: dict) -> str:
         f"{_value(st.get('initial_deflection_m'))}.</p>"
         f"<h3>Device</h3>{_kv(st.get('device'), 'device', Device.units())}"
         f"<h3>Uncertainty set (relative changes, p = p0 (1 + delta), eq. 28)</h3>"
-        f"{table(('parameter', 'lower [1]', 'upper [1]'), urows, id='uncertainty')}"
+        f"{rh.table(('parameter', 'lower [1]', 'upper [1]'), urows, id='uncertainty')}"
         f"<h3>Truth plant</h3>{_kv(st.get('plant'), 'plant', {'n_modes': 'count', 'damping_ratio': '1'})}"
         f"<h3>Hardware</h3>{_kv(st.get('hardware'), 'hardware-input', {'delay_samples': 'samples'})}"
     )
@@ -331,7 +323,7 @@ def render_study_report(study: dict, figures: dict[str, bytes], *, revision: dic
     """
     _check(study, figures)
     s = study
-    figs = {n: figure_element(n, STUDY_FIGURE_CAPTIONS.get(n, n), b, mime=_mime(b))
+    figs = {n: rh.figure_element(n, STUDY_FIGURE_CAPTIONS.get(n, n), b, mime=_mime(b))
             for n, b in figures.items()}
     inline = {n: figs.pop(n, "") for n in ("decay_over_set", "comparison_bars", "confirmation")}
     names = [os.path.basename(f) for f in s.get("files") or []]
@@ -342,9 +334,9 @@ def render_study_report(study: dict, figures: dict[str, bytes], *, revision: dic
     stages = [(f"<code>{html.escape(k)}</code>", _value(v.get("seconds")), _value(v.get("resumed")))
               for k, v in (s.get("stages") or {}).items()]
     title = f"microbeam study: {s['study'].get('file') or 'study'}"
-    return page(title, _CSS, (
+    return rh.page(title, _CSS, (
         f"<h1>{html.escape(title)}</h1>"
-        f"{meta_table(s.get('microbeam_version', __version__), revision, json_number(s.get('seconds')))}"
+        f"{rh.meta_table(s.get('microbeam_version', __version__), revision, json_number(s.get('seconds')))}"
         f'<h2>The answer</h2><section id="answer">{_answer(s)}</section>'
         f"<h2>Hardware</h2>{_hardware(s)}"
         f"<h2>Designs compared</h2>{_comparison(s['comparison'])}{inline['decay_over_set']}"
@@ -355,10 +347,10 @@ def render_study_report(study: dict, figures: dict[str, bytes], *, revision: dic
         f"<h2>Saturation region</h2>{_kv(s.get('saturation_region'), 'saturation-region')}"
         f"{'<h2>Other figures</h2>' + ''.join(figs.values()) if figs else ''}"
         f'<h2>What is assumed</h2><ul id="assumptions">{assumed}</ul>'
-        f"<h2>Stages</h2>{table(('stage', 'time [s]', 'resumed'), stages, id='stages')}"
+        f"<h2>Stages</h2>{rh.table(('stage', 'time [s]', 'resumed'), stages, id='stages')}"
         f'<h2>Files</h2><ul id="files">{files}</ul>'
         f"<h2>Study input</h2>{_inputs(s['study'])}"
-        f"{json_script(s, 'study-json')}"
+        f"{rh.json_script(s, 'study-json')}"
     ))
 
 
@@ -379,4 +371,4 @@ def write_study_report(study: dict, figures: dict[str, bytes], path: str | os.Pa
     str
         The path written.
     """
-    return write_page(render_study_report(study, figures), path)
+    return rh.write_page(render_study_report(study, figures), path)
