@@ -293,6 +293,8 @@ def test_bad_input_is_refused_in_one_line():
         render_study_report({**study_dict(), "comparison": {"designs": [{"peak_torque_N_m": 1.0}]}}, {})
     with pytest.raises(ParameterError, match=r"figure 'decay' must be the bytes of a PNG or SVG file"):
         render_study_report(study_dict(), {"decay": b"GIF89a..."})
+    with pytest.raises(ParameterError, match=r"study\['certified_on'\] is a list; study.json has a dict"):
+        render_study_report({**study_dict(), "certified_on": []}, {})
     with pytest.raises(ParameterError, match=r"a study must be the dict"):
         render_study_report([], {})
 

@@ -23,7 +23,7 @@ from microbeam.display import KEY_INFO, format_value, key_unit
 from microbeam.io import atomic_path, to_jsonable
 
 __all__ = ["BASE_CSS", "figure_element", "git_revision", "json_script", "kv_rows", "meta_table", "page",
-           "table", "write_page"]
+           "split_abar", "table", "write_page"]
 
 #: The style sheet of every report (a report may append its own rules).
 BASE_CSS = """
@@ -119,6 +119,25 @@ def kv_rows(values: dict, units: dict[str, str] | None = None) -> list[tuple[str
         rows.append((f"<code>{html.escape(k)}</code>", html.escape(format_value(v)), html.escape(unit),
                      html.escape(KEY_INFO.get(k, ("", ""))[1])))
     return rows
+
+
+def split_abar(gains: dict) -> dict:
+    """Normalised gains with ``abar = [a1, a2, a3]`` written as ``abar1``, ``abar2``, ``abar3`` (eq. 10).
+
+    Parameters
+    ----------
+    gains : dict
+        ``{"abar": [...], "epsbar": ..., "omegabar": ...}`` (``Gains.to_dict``).
+
+    Returns
+    -------
+    dict
+        A new dict, the ``abar`` entries first.
+    """
+    g = dict(gains)
+    if isinstance(g.get("abar"), list | tuple):
+        g = {**{f"abar{i + 1}": a for i, a in enumerate(g.pop("abar"))}, **g}
+    return g
 
 
 def meta_table(version: str, revision: dict | None, seconds: float, written_at: str | None = None) -> str:

@@ -36,6 +36,7 @@ from microbeam.report.html import (
     kv_rows,
     meta_table,
     page,
+    split_abar,
     table,
     write_page,
 )
@@ -104,9 +105,7 @@ def _parameters(summary: dict) -> str:
     ic = dict(summary.get("initial_condition", {}))
     note = ic.pop("note", "")
     settings = kv_rows(summary.get("settings", {}), _SETTING_UNITS)
-    gains = dict(summary.get("gains", {}))
-    if isinstance(gains.get("abar"), list | tuple):
-        gains = {**{f"abar{i + 1}": a for i, a in enumerate(gains.pop("abar"))}, **gains}
+    gains = split_abar(summary.get("gains", {}))
     ic_rows = kv_rows(ic, {"velocities": "m/s, rad/s"})
     si = kv_rows(summary.get("gains_si", {}))
     return (

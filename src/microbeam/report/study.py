@@ -105,9 +105,11 @@ def _check(study: dict, figures: dict) -> None:
     if missing:
         raise ParameterError(f"the study dict has no {', '.join(map(repr, missing))}: pass the content of "
                              "study.json as microbeam study writes it.")
-    if not isinstance(study["study"], dict) or not isinstance(study["design"], dict):
-        raise ParameterError("study['study'] and study['design'] must be dicts (the content of study.json).")
-    designs = study["comparison"].get("designs") if isinstance(study["comparison"], dict) else None
+    wrong = [k for k in _REQUIRED if not isinstance(study[k], str if k == "verdict" else dict)]
+    if wrong:
+        raise ParameterError(f"study[{wrong[0]!r}] is a {type(study[wrong[0]]).__name__}; study.json has a "
+                             f"{'string' if wrong[0] == 'verdict' else 'dict'} there.")
+    designs = study["comparison"].get("designs")
     if not isinstance(designs, list) or any(not isinstance(d, dict) or "name" not in d for d in designs):
         raise ParameterError("study['comparison']['designs'] must be a list of design rows, each with a "
                              "'name'.")
@@ -128,11 +130,8 @@ def _mime(data: bytes) -> str | None:
 
 
 def _gains(gains: dict) -> str:
-    g = dict(gains or {})
-    if isinstance(g.get("abar"), list | tuple):
-        g = {**{f"abar{i + 1}": a for i, a in enumerate(g.pop("abar"))}, **g}
-    rows = [(f"<code>{html.escape(k)}</code>", _value(v), html.escape(r[2]), html.escape(r[3]))
-            for (k, v), r in zip(g.items(), rh.kv_rows(g), strict=True)]
+    g = rh.split_abar(gains or {})
+    rows = [(r[0], _value(v), r[2], r[3]) for v, r in zip(g.values(), rh.kv_rows(g), strict=True)]
     return rh.table(("gain", "value", "unit", "meaning"), rows, id="gains")
 
 
