@@ -166,7 +166,9 @@ def test_the_answer_comes_first_with_the_exact_gains():
     box = p.text("certified-on")
     for word in ("4", "full", "inextensible", "0.001", "2e+06", "5e-07", "1e-10", "kalman", "linearised"):
         assert word in box, word
-    assert "proved" in box
+    assert "proved" in box and "certified-note" not in text
+    s["certified_on"]["note"] = "the certificate holds for the one-mode model only"
+    assert Page(render_study_report(s, {}, revision=REV)).text("certified-note") == s["certified_on"]["note"]
     opt = p.text("optimality")
     assert "not converged" in opt and "best found, not a proven optimum" in opt and "-0.416" in opt
     s["design"]["converged"] = True

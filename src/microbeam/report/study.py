@@ -149,7 +149,7 @@ def _certified_on(c: dict, proof: dict | None) -> str:
         ("linearised", _value(c.get("linearised"), "yes: the loop linearised about the set point"
                               if c.get("linearised") else None)),
     ]
-    note = f"<p>{html.escape(c['note'])}</p>" if c.get("note") else ""
+    note = f'<p class="undecided" id="certified-note">{html.escape(c["note"])}</p>' if c.get("note") else ""
     model = rh.table(("model", "value"), [(html.escape(a), b) for a, b in rows])
     return f'<div class="box" id="certified-on"><h3>Certified on</h3>{model}{note}{_proof(proof)}</div>'
 
