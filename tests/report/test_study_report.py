@@ -153,6 +153,10 @@ def test_page_parses_and_loads_nothing():
     assert "http" not in text.lower().replace("http-equiv", "")
     blob = json.loads(p.text("study-json").replace("<\\/", "</"))
     assert blob == to_jsonable(study_dict())
+    assert [t for ids, t in p.path_text if "files" in ids] == study_dict()["files"]
+    s = {**study_dict(), "files": ["datasets/confirmation.nc"]}
+    shown = [t for ids, t in Page(render_study_report(s, {}, revision=REV)).path_text if "files" in ids]
+    assert shown == ["datasets/confirmation.nc", "study.json", "report.html"]
 
 
 def test_the_answer_comes_first_with_the_exact_gains():
@@ -275,6 +279,9 @@ def test_hardware_limits_hold_or_are_violated_as_the_numbers_say():
         assert ("holds" if ok else "violated") in row[4], row
     assert [_data_value(r[1]) for r in hw] == [1.58e-9, 1.2e6, 0.151, 3.1e-6]
     assert [_data_value(r[3]) for r in hw] == [1e-10, 2e6, 0.3, 1e-6]
+    s["min_sample_rate_hz"] = "inf"  # no rate is stable
+    rate = _cells(render_study_report(s, {}, revision=REV), "hardware")[1]
+    assert "violated" in rate[4] and ">inf<" in rate[1]
 
 
 def test_every_data_value_is_exact_json():

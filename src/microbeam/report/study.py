@@ -20,8 +20,10 @@ network, no script, figures as ``data:`` URIs, the whole ``study.json`` embedded
 * noise, saturation region, figures, what is assumed, the stages, the files and the study's input.
 
 Every number cell carries its exact JSON value in a ``data-value`` attribute. Missing values
-(``None``, not computed) are shown as ``-``; a negative decay rate (unstable somewhere on the set)
-says ``unstable``.
+(``None``, not computed) are shown as ``-`` and a limit they would be checked against as "not
+checked"; a minimum sample rate of ``"inf"`` (no rate is stable) violates the rate; a negative
+decay rate (unstable somewhere on the set) says ``unstable``. The files are listed as ``files``
+names them.
 """
 
 from __future__ import annotations
@@ -325,8 +327,8 @@ def render_study_report(study: dict, figures: dict[str, bytes], *, revision: dic
     figs = {n: rh.figure_element(n, STUDY_FIGURE_CAPTIONS.get(n, n), b, mime=_mime(b))
             for n, b in figures.items()}
     inline = {n: figs.pop(n, "") for n in ("decay_over_set", "comparison_bars", "confirmation")}
-    names = [os.path.basename(f) for f in s.get("files") or []]
-    names += [n for n in ("study.json", "report.html") if n not in names]
+    names = [str(f) for f in s.get("files") or []]
+    names += [n for n in ("study.json", "report.html") if n not in {os.path.basename(f) for f in names}]
     files = "".join(f"<li><code>{html.escape(n)}</code></li>" for n in names)
     assumed = "".join(f"<li>{html.escape(a)}</li>" for a in s.get("assumptions") or []) or \
         "<li>none stated</li>"
