@@ -101,7 +101,7 @@ COMPARISON_CRITERIA: tuple[Criterion, ...] = (
     Criterion(("peak_torque_N_m",), "peak torque", "N m", False),
     Criterion(("noise_rms", "rms_tip_deflection_m"), "noise RMS tip", "m", False),
     Criterion(("noise_rms", "rms_torque_N_m"), "noise RMS torque", "N m", False),
-    Criterion(("saturation_region", "level_set_q_f0_m"), "saturation region", "m", True),
+    Criterion(("saturation_region", "simulated_q_f0_m"), "saturation region (simulated)", "m", True),
 )
 
 

@@ -177,8 +177,11 @@ def _proof(proof: dict | None) -> str:
 def _answer(s: dict) -> str:
     d = s["design"]
     conv = bool(d.get("converged"))
-    line = (f"converged: {d.get('optimality') or ''}" if conv else
-            f"best found, not a proven optimum{': ' + d['optimality'] if d.get('optimality') else ''}")
+    said = d.get("optimality") or ""
+    for head in ("converged: ", "best found, not a proven optimum: "):
+        said = said.removeprefix(head)  # the tuner's sentence already starts with its verdict
+    line = (f"converged: {said}" if conv
+            else f"best found, not a proven optimum{': ' + said if said else ''}")
     feas = "" if d.get("feasible") is None else \
         f" Constraints: {_verdict(bool(d['feasible']), 'all hold', 'not all hold (infeasible)')}."
     point = ", ".join(f"{k} {100 * json_number(v):+.3g} %"

@@ -33,7 +33,7 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.study.spec import StudySpec
 
-__all__ = ["SATURATION_FACTORS", "build_design", "measure_design", "state_energy"]
+__all__ = ["SATURATION_FACTORS", "build_design", "measure_design", "run_horizon", "state_energy"]
 
 #: Initial deflections of the saturation region, in multiples of the study's initial deflection.
 SATURATION_FACTORS = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
@@ -94,6 +94,40 @@ def state_energy(plant: Plant, ds) -> np.ndarray:
     return np.sum((x / np.asarray(Scales.from_model(plant.model).state, dtype=float)) ** 2, axis=1)
 
 
+#: The nonlinear runs last at least this many time constants ``1 / decay`` of the nominal sampled loop.
+TIME_CONSTANTS = 5.0
+#: ... and at most this many times the study's horizon.
+HORIZON_CAP = 20.0
+
+
+def run_horizon(spec: StudySpec, plant: Plant, nominal_decay: float) -> float:
+    """Horizon [s] of a design's nonlinear runs: the study's, or longer for a slowly decaying design.
+
+    ``max(T_h, min(TIME_CONSTANTS / sigma, HORIZON_CAP T_h))`` with ``T_h`` the study's
+    ``horizon_periods`` periods of the first locked mode and ``sigma`` the nominal sampled decay
+    rate, so that a converging run has had time to converge (the energy falls by about
+    ``exp(-2 TIME_CONSTANTS)``), whatever the design's speed.
+
+    Parameters
+    ----------
+    spec : StudySpec
+        The study.
+    plant : Plant
+        The nominal truth plant.
+    nominal_decay : float
+        Decay rate of the nominal sampled loop [1/s] (<= 0: unstable, the study's horizon).
+
+    Returns
+    -------
+    float
+        The horizon [s].
+    """
+    base = 2.0 * math.pi * spec.horizon_periods / plant.model.omega1
+    if not nominal_decay > 0:
+        return base
+    return max(base, min(TIME_CONSTANTS / nominal_decay, HORIZON_CAP * base))
+
+
 def _finite(x) -> float | None:
     return float(x) if x is not None and math.isfinite(float(x)) else None
 
@@ -134,7 +168,7 @@ def measure_design(spec: StudySpec, plant: Plant, controller: Controller, *, sat
     full_state = hw.observer == "none"
     margins = stability_margins(plant, controller, hw if full_state else None).to_dict()
     rate = min_sample_rate(plant, controller, hw)
-    t_end = 2.0 * math.pi * spec.horizon_periods / plant.model.omega1
+    t_end = run_horizon(spec, plant, cert["nominal_decay_rate_1_s"])
     x0 = initial_state(plant, spec.initial_deflection)
     run = simulate_hybrid(plant, controller, hw, x0, t_end)
     ds = run.dataset
@@ -168,7 +202,7 @@ def measure_design(spec: StudySpec, plant: Plant, controller: Controller, *, sat
         "worst_case_decay_rate_1_s": cert["worst_case_decay_rate_1_s"],
         "stable_on_set": cert["stable_on_set"],
         "margins": margins,
-        "min_sample_rate_hz": _finite(rate.rate_hz),
+        "min_sample_rate_hz": math.inf if rate.rate_hz is None else float(rate.rate_hz),  # inf: no rate
         "peak_torque_N_m": _finite(np.nanmax(np.abs(cmd))) if np.any(np.isfinite(cmd)) else None,
         "confirmation": confirmation,
         "noise": noise,

@@ -37,7 +37,20 @@ STAGES_DIR = "stages"
 
 
 def stage_path(out: Path, name: str) -> Path:
-    """Where stage ``name`` of a study in ``out`` is stored."""
+    """Where stage ``name`` of a study in ``out`` is stored.
+
+    Parameters
+    ----------
+    out : Path
+        The study's directory.
+    name : str
+        The stage (``tune``, ``designs``, ``measure-<design>``).
+
+    Returns
+    -------
+    Path
+        ``out/stages/<name>.json``.
+    """
     return Path(out) / STAGES_DIR / f"{name}.json"
 
 

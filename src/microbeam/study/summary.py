@@ -16,33 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from microbeam import __version__
+from microbeam.figures.study import COMPARISON_CRITERIA
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.study.spec import StudySpec
 
-__all__ = ["CRITERIA", "summarise", "verdicts", "write_outputs"]
+__all__ = ["summarise", "verdicts", "write_outputs"]
 
 REFERENCE = "tuned"
-
-#: Criteria of the comparison: (key, label, unit, larger is better, value of a row).
-CRITERIA = (
-    ("worst_case_decay_rate_1_s", "worst-case decay rate over the set (sampled truth plant)", "1/s", True,
-     lambda r: r.get("worst_case_decay_rate_1_s")),
-    ("disk_margin", "disk margin", "", True, lambda r: (r.get("margins") or {}).get("disk_margin")),
-    ("delay_margin_s", "delay margin", "s", True, lambda r: (r.get("margins") or {}).get("delay_margin_s")),
-    ("min_sample_rate_hz", "minimum stable sample rate", "Hz", False,
-     lambda r: math.inf if r.get("min_sample_rate_hz") is None else r["min_sample_rate_hz"]),
-    ("saturation_region_m", "largest initial deflection the saturated loop recovers from", "m", True,
-     lambda r: (r.get("saturation_region") or {}).get("simulated_q_f0_m")),
-)
-
-
-def _num(v) -> float | None:
-    try:
-        return None if v is None else float(v)
-    except (TypeError, ValueError):
-        return None
-
 
 def verdicts(rows: list[dict], reference: str = REFERENCE) -> list[str]:
     """Plain sentences: every criterion on which another design beats the reference.
@@ -50,7 +31,8 @@ def verdicts(rows: list[dict], reference: str = REFERENCE) -> list[str]:
     Parameters
     ----------
     rows : list of dict
-        The comparison rows (``name`` and the criteria of :data:`CRITERIA`).
+        The comparison rows (``name`` and the criteria of
+        :data:`~microbeam.figures.study.COMPARISON_CRITERIA`, the report's columns).
     reference : str
         The design compared with.
 
@@ -63,16 +45,16 @@ def verdicts(rows: list[dict], reference: str = REFERENCE) -> list[str]:
     if ref is None:
         return []
     out = []
-    for _, label, unit, larger, value in CRITERIA:
-        b = _num(value(ref))
+    for c in COMPARISON_CRITERIA:
+        b = c.score(c.value(ref))
         for r in rows:
-            a = _num(value(r))
-            if r["name"] == reference or a is None or math.isnan(a):
+            a = c.score(c.value(r))
+            if r["name"] == reference or math.isnan(a):
                 continue
-            if b is None or math.isnan(b) or ((a > b) if larger else (a < b)):
-                shown = "-" if b is None or not math.isfinite(b) else f"{b:.4g}"
-                out.append(f"{r['name']} beats {reference} on the {label}: {a:.4g} against {shown}"
-                           f"{' ' + unit if unit else ''}.")
+            if math.isnan(b) or ((a > b) if c.larger else (a < b)):
+                shown = f"{b:.4g}" if math.isfinite(b) else ("-" if math.isnan(b) else str(b))
+                out.append(f"{r['name']} beats {reference} on the {c.label}: {a:.4g} against {shown}"
+                           f"{' ' + c.unit if c.unit not in ('', '1') else ''}.")
     return out
 
 
@@ -146,6 +128,14 @@ def _verdict(spec: StudySpec, plant: Plant, tuned: dict, row: dict, proof: dict 
     return " ".join(parts)
 
 
+def _proof(proof: dict | None) -> dict | None:
+    """The proof of :func:`~microbeam.control.tune.proof.prove_design` with its loops keyed by name."""
+    if proof is None:
+        return None
+    loops = {lp["loop"]: {**lp, "boxes": lp["sub_boxes"]} for lp in proof["loops"]}
+    return {**proof, "loops": loops}
+
+
 def summarise(spec: StudySpec, plant: Plant, model: HubBeamModel, records: dict, stages: dict, *,
               seconds: float) -> dict:
     """The ``study.json`` dictionary (module docstring).
@@ -190,7 +180,7 @@ def summarise(spec: StudySpec, plant: Plant, model: HubBeamModel, records: dict,
         "worst_case_point": row["worst_case_point"],
         "stable_on_set": row["stable_on_set"],
         "certified_on": _certified_on(spec, plant),
-        "proof": tuned["proof"],
+        "proof": _proof(tuned["proof"]),
         "margins": row["margins"],
         "peak_torque_N_m": row["peak_torque_N_m"],
         "min_sample_rate_hz": row["min_sample_rate_hz"],
@@ -234,8 +224,14 @@ def write_outputs(study: dict, spec: StudySpec, plant: Plant, model: HubBeamMode
     ----------
     study : dict
         :func:`summarise`'s result (its ``files`` list is filled in).
-    spec, plant, model, records
-        As for :func:`summarise` (the figures recompute the decay along the set).
+    spec : StudySpec
+        The study.
+    plant : Plant
+        The nominal truth plant.
+    model : HubBeamModel
+        The one-mode design model.
+    records : dict
+        The stage records (the figures recompute the decay along the set from them).
     out : Path
         The study's directory.
     """
@@ -254,7 +250,7 @@ def write_outputs(study: dict, spec: StudySpec, plant: Plant, model: HubBeamMode
     try:
         made = {
             "decay_over_set": decay_over_set(deltas, decay, name),
-            "confirmation": confirmation(ds.time.values, ds.tip_deflection.values, ds.tau_command.values,
+            "confirmation": confirmation(ds.time.values, ds.tip_deflection.values, ds.tau_sent.values,
                                          ds.energy.values, spec.tau_max),
             "comparison": comparison_bars([r for r in study["comparison"]["designs"] if "skipped" not in r]),
         }

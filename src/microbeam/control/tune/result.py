@@ -71,6 +71,10 @@ class TuneResult(HtmlRepr):
         delay over :attr:`certified_set`
         (:func:`~microbeam.control.tune.sampled.sampled_certificate`); its worst decay is then the
         result's ``worst_case_decay_rate_1_s`` (the loop the design will drive).
+    margins : dict or None
+        Gain, phase, disk and delay margins of the design at the plant input on the nominal plant
+        (:func:`~microbeam.control.margins.stability_margins`; sampled at ``sample_rate_hz`` with
+        its delay when tuned so, else continuous).
     """
 
     gains: object
@@ -94,6 +98,7 @@ class TuneResult(HtmlRepr):
     seed: int
     proof: dict | None = None
     sampled: dict | None = None
+    margins: dict | None = None
 
     @property
     def worst_case_decay_rate(self) -> float:
@@ -132,6 +137,7 @@ class TuneResult(HtmlRepr):
             "certificate": cert.to_dict(),
             "nominal_decay_rate_1_s": cert.nominal_decay_rate,
             "nominal_peak_torque_N_m": self.nominal_peak_torque,
+            "margins": self.margins,
             "search": self.search,
             "search_space": self.space.to_dict(),
             "n_modes_plant": self.plant.n_modes,

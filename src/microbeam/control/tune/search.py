@@ -23,6 +23,7 @@ from scipy.optimize import differential_evolution, minimize
 from microbeam.control.certificate import check_gains
 from microbeam.control.gains import DEFAULT_GAINS
 from microbeam.control.lagrangian import design_controlled_lagrangian
+from microbeam.control.margins import stability_margins
 from microbeam.control.tune.hardware import hardware_constraints, search_convergence
 from microbeam.control.tune.objective import TuneObjective, TuneProblem
 from microbeam.control.tune.proof import DEFAULT_PROOF_BOXES, check_proof_boxes, prove_design
@@ -333,12 +334,13 @@ def tune(
         peak = nominal_peak_torque(problem.plant, ctrl, obj.initial_deflection, obj.torque_periods)
         advance(1)
         proved = prove_design(problem.plant, ctrl, cset, obj, max_boxes=proof_boxes) if proof else None
-        sampled = None
+        sampled, hw = None, None
         if obj.sample_rate_hz is not None:
             from microbeam.implement.implementation import Implementation
 
             hw = Implementation(rate_hz=obj.sample_rate_hz, delay_samples=obj.delay_samples)
             sampled = sampled_certificate(problem.plant, ctrl, cset, hw, n_grid=certificate_grid)
+        margins = stability_margins(problem.plant, ctrl, hw if obj.sample_rate_hz is not None else None)
         advance(1)
     check = space.check(model, gains)
     constraints = _constraints(obj, check, cert, peak, problem.nominal_response(ctrl)[1])
@@ -378,4 +380,5 @@ def tune(
         seed=seed,
         proof=proved,
         sampled=sampled,
+        margins=margins.to_dict(),
     )
