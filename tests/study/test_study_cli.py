@@ -14,6 +14,8 @@ import pytest
 
 from microbeam.cli.study_cmd import study_exit_status
 
+pytestmark = pytest.mark.slow  # whole studies in real processes (.ci/run runs them: pytest -m slow)
+
 CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())"]
 ENV = dict(os.environ, NUMBA_NUM_THREADS="1")
 

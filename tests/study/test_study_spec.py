@@ -86,3 +86,16 @@ def test_each_bad_study_is_one_config_error(data, fragment) -> None:
 def test_a_missing_study_file_says_so(tmp_path) -> None:
     with pytest.raises(ConfigError, match=r"Study file .* does not exist"):
         load_study(tmp_path / "none.toml")
+
+
+def test_a_bad_study_file_stops_a_real_process_before_any_work(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    bad = tmp_path / "s.toml"
+    bad.write_text('[uncertainty]\nlength = [-0.1, 0.1]\n[hardware]\nsample_rate = "2 MHz"\n')
+    r = subprocess.run([sys.executable, "-m", "microbeam", "study", str(bad), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.count("\n") == 1 and "hardware.tau_max is missing" in r.stderr
+    assert not (tmp_path / "o").exists()
