@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 from scipy.optimize import brentq
 
 from microbeam.closed_loop import Controller
@@ -90,14 +91,28 @@ def lqr_at_peak_torque(
     def gap(log_r: float) -> float:
         return math.log(nominal_peak_torque(plant, make(log_r), initial_deflection, torque_periods) / budget)
 
-    lo, hi = LOG10_R_RANGE
-    g_lo, g_hi = gap(lo), gap(hi)
-    if not (g_lo > 0 > g_hi):
+    def safe_gap(log_r: float) -> float | None:  # None: the Riccati equation is too ill-conditioned there
+        try:
+            return gap(log_r)
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+
+    # bracket the budget by decades from r = 1 (the peak torque falls as r grows), within LOG10_R_RANGE
+    lo = hi = 0.0
+    g_lo = g_hi = safe_gap(0.0)
+    while g_hi is not None and g_hi > 0 and hi < LOG10_R_RANGE[1]:
+        lo, g_lo, hi = hi, g_hi, hi + 1.0
+        g_hi = safe_gap(hi)
+    while g_lo is not None and g_lo < 0 and lo > LOG10_R_RANGE[0]:
+        hi, g_hi, lo = lo, g_lo, lo - 1.0
+        g_lo = safe_gap(lo)
+    if g_lo is None or g_hi is None or not (g_lo >= 0 >= g_hi):
         raise ParameterError(
-            f"no LQR input weight r in 1e{lo:g}..1e{hi:g} gives the peak torque {budget:.4g} N m "
-            f"(it ranges from {budget * math.exp(g_hi):.4g} to {budget * math.exp(g_lo):.4g} N m); "
-            "choose a budget inside that range."
+            f"no LQR input weight r in 1e{LOG10_R_RANGE[0]:g}..1e{LOG10_R_RANGE[1]:g} (where its Riccati "
+            f"equation can be solved) gives the peak torque {budget:.4g} N m; choose another budget."
         )
+    if g_lo == 0 or g_hi == 0:
+        return make(lo if g_lo == 0 else hi)
     return make(brentq(gap, lo, hi, rtol=rtol * 1e-2, xtol=rtol))
 
 
