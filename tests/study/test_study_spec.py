@@ -29,6 +29,7 @@ def test_a_study_reads_units_and_defaults() -> None:
     assert s.plant.n_modes == 2 and s.uncertainty.names == ("length",)
     assert set(s.designs) == set(DESIGNS) and s.designs[0] == "tuned"
     assert s.initial_deflection == 1e-7 and s.horizon_periods == 30
+    assert s.torque_budget == pytest.approx(0.95 * s.tau_max)
     assert len(s.hash) == 64
     d = s.to_dict()
     assert d["hardware"]["tau_max_N_m"] == s.tau_max and d["plant"]["n_modes"] == 2
@@ -70,6 +71,7 @@ BAD = [
     (_with(design={"restarts": 0}), "design.restarts = 0 must be a whole number >= 1"),
     (_with(design={"horizon_periods": 0}), "design.horizon_periods = 0 must lie in (0, 1e4]"),
     (_with(design={"grid": 1}), "design.grid = 1 must be a whole number >= 2"),
+    (_with(design={"torque_headroom": 1}), "design.torque_headroom = 1 must lie in [0, 1)"),
     ({**BASE, "hardware": 3}, "'hardware' must be a table"),
 ]
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace as dataclass_replace
 
 import numpy as np
 import pytest
@@ -99,3 +100,30 @@ def test_a_tuning_on_the_sampled_loop_reports_what_it_holds_for(model) -> None:
     again = sampled_certificate(r.plant, r.controller, r.certified_set, hw)
     assert again["worst_case_decay_rate_1_s"] == pytest.approx(d["worst_case_decay_rate_1_s"], rel=1e-9)
     assert "continuous_worst_case_decay_rate_1_s" in d
+
+
+def test_the_sampled_peak_is_the_laws_own_command_and_matches_the_hybrid_run(plant2, model) -> None:
+    """The first command is the law's torque at the initial state, its cubic term of eq. (15) included,
+    and the peak over the horizon is within 3 % of that of the hybrid simulation of the nonlinear plant
+    (1.5 % here: what the linearised plant misses; the study keeps 5 % of tau_max in reserve for it)."""
+    from microbeam.closed_loop import nondim_system
+    from microbeam.control.gains import Gains
+    from microbeam.control.lagrangian import design_controlled_lagrangian
+    from microbeam.implement.hybrid import simulate_hybrid
+    from microbeam.simulate import initial_state
+
+    c = design_controlled_lagrangian(model, Gains(abar=(2.9, 8.7, 6.6), epsbar=2.3, omegabar=17.9))
+    law = c.feedback_law(2)
+    assert law.kc != 0
+    sysm = nondim_system(plant2, law).system
+    a = np.asarray(linearize(plant2, c).state_matrix_nondim)
+    sp = sampled_points(plant2, c, 2e6, 1)
+    x0 = initial_state(plant2, 1e-7)
+    first = float(law.torque(x0[:3], x0[3:]))
+    one = dataclass_replace(sp, steps=0)
+    got0 = sampled_torque_peak(one, a[None], (np.asarray(sysm.cm), np.asarray(sysm.kc)))[0]
+    assert got0 == pytest.approx(abs(first), rel=1e-12)
+    peak = sampled_torque_peak(sp, a[None], (np.asarray(sysm.cm), np.asarray(sysm.kc)))[0]
+    t_end = sp.steps / 2e6
+    run = simulate_hybrid(plant2, c, Implementation(rate_hz=2e6, delay_samples=1), x0, t_end)
+    assert peak == pytest.approx(float(np.nanmax(np.abs(run.dataset.tau_command.values))), rel=3e-2)

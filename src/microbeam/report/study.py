@@ -253,8 +253,12 @@ def _comparison(c: dict) -> str:
     verdicts = c.get("verdicts") or []
     said = "".join(f"<li>{html.escape(v)}</li>" for v in verdicts) if verdicts else \
         f"<li>No other design beats {html.escape(str(ref))} on any row.</li>"
-    return (f"<p>Every design at the reference <code>{html.escape(str(ref))}</code>'s budget; "
-            f"(best) marks the best value of each column.</p>{body}<ul id=\"verdicts\">{said}</ul>")
+    budget = json_number(c.get("budget_N_m"))
+    given = (f"the same torque budget, {budget:.4g} N m on the linearised sampled model (tau_max "
+             f"{json_number(c.get('tau_max_N_m')):.4g} N m)" if math.isfinite(budget)
+             else f"the reference <code>{html.escape(str(ref))}</code>'s budget")
+    return (f"<p>Every design is given {given}; (best) marks the best value of each column.</p>"
+            f"{body}<ul id=\"verdicts\">{said}</ul>")
 
 
 def _confirmation(conf: dict | None) -> str:

@@ -6,11 +6,12 @@ stopped and a changed study file is refused rather than mixed with old results:
 
 1. ``tune`` -- the controlled-Lagrangian gains tuned **on the loop the hardware closes**: the truth
    plant (every mode, its kinetics and nonlinearity), sampled at the hardware's rate with its
-   delay (:mod:`microbeam.control.tune.sampled`), the peak commanded torque within ``tau_max``,
+   delay (:mod:`microbeam.control.tune.sampled`), the peak commanded torque within the budget
+   ``(1 - torque_headroom) tau_max``,
    the sample-rate budget and margin floors checked; with the ball-arithmetic proof of the sampled
    loop over the whole set (:func:`~microbeam.control.tune.proof.prove_design`).
 2. ``designs`` -- the comparison designs at the same budget: the paper's default gains, the LQR
-   whose peak torque is ``tau_max`` (:func:`~microbeam.control.budget.lqr_at_peak_torque`) and
+   whose peak torque is the budget (:func:`~microbeam.control.budget.lqr_at_peak_torque`) and
    the robust static state feedback (:func:`~microbeam.control.robust.design_robust_feedback`).
 3. ``measure-<design>`` -- one row per design (:func:`~microbeam.study.designs.measure_design`).
 4. ``study.json``, ``report.html``, the confirmation dataset and the figures.
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from microbeam.errors import ConfigError
@@ -74,7 +76,7 @@ def _tune(spec: StudySpec) -> dict:
     from microbeam.control.tune.search import tune
 
     hw = spec.hardware
-    obj = TuneObjective(max_peak_torque=spec.tau_max, initial_deflection=spec.initial_deflection,
+    obj = TuneObjective(max_peak_torque=spec.torque_budget, initial_deflection=spec.initial_deflection,
                         sample_rate_hz=hw.rate_hz, delay_samples=hw.delay, max_sample_rate=hw.rate_hz,
                         min_disk_margin=spec.min_disk_margin, min_delay_margin=spec.min_delay_margin)
     r = tune(spec.uncertainty, device=spec.device, objective=obj, plant=spec.plant, seed=spec.seed,
@@ -100,11 +102,13 @@ def _designs(spec: StudySpec, plant: Plant, model: HubBeamModel, tuned) -> dict:
                         else {"skipped": "the paper's default gains violate eq. (26) on this device"})
     lqr = None
     if "lqr" in spec.designs or "robust" in spec.designs:
-        lqr = lqr_at_peak_torque(plant, spec.tau_max, model=model, initial_deflection=spec.initial_deflection)
+        lqr = lqr_at_peak_torque(plant, spec.torque_budget, model=model,
+                                 initial_deflection=spec.initial_deflection)
         if "lqr" in spec.designs:
             out["lqr"] = {"input_weight": float(lqr.input_weight)}
     if "robust" in spec.designs:
-        rd = design_robust_feedback(plant, model, spec.uncertainty, spec.hardware,
+        budget = replace(spec.hardware, tau_max=spec.torque_budget)
+        rd = design_robust_feedback(plant, model, spec.uncertainty, budget,
                                     {"lqr": lqr, "tuned": tuned}, initial_deflection=spec.initial_deflection)
         out["robust"] = rd.to_dict()
     return out

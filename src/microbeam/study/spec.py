@@ -32,6 +32,7 @@ same keys and units as every command's ``--config``) with four more tables::
     maxiter = 150
     proof_boxes = 64
     horizon_periods = 30          # nonlinear confirmation, periods of the first locked mode
+    torque_headroom = 0.05        # designs get 95 % of tau_max on the linearised sampled model
 
 :func:`load_study` validates all of it before any work starts: every bad value is one
 :class:`~microbeam.errors.ConfigError` line naming the key, the value and a fix.
@@ -42,7 +43,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +63,8 @@ DESIGNS: tuple[str, ...] = ("paper", "tuned", "lqr", "robust")
 _SECTIONS = {"device", "model", "uncertainty", "hardware", "initial", "design"}
 _HARDWARE = {"tau_max": "N*m", "sample_rate": "Hz", "delay_samples": "", "observer": "", "sensors": "",
              "noise": "", "min_disk_margin": "", "min_delay_margin": "s"}
-_DESIGN = {"designs", "seed", "restarts", "maxiter", "proof_boxes", "horizon_periods", "grid"}
+_DESIGN = {"designs", "seed", "restarts", "maxiter", "proof_boxes", "horizon_periods", "grid",
+           "torque_headroom"}
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,8 @@ class StudySpec:
     source : str
         The file (or ``"<dict>"``).
     hash : str
-        SHA-256 of the canonical JSON of the inputs (a resumed study must have the same).
+        SHA-256 of the canonical JSON of the resolved study (every value, defaults included, and the
+        package version): a resumed study must have the same.
     device : Device
         The nominal device (SI).
     plant : ModelSpec
@@ -97,6 +100,10 @@ class StudySpec:
         Horizon of the nonlinear confirmation [periods of the first locked mode].
     grid : int or None
         Points per axis of the sampled certificate's grid (default: that of the tuning certificate).
+    torque_headroom : float
+        Share of ``tau_max`` kept in reserve by every design of the study (default 0.05): the
+        designs are given the budget ``(1 - torque_headroom) tau_max`` on the linearised sampled
+        model, and the saturated nonlinear run checks the real peak against ``tau_max``.
     """
 
     source: str
@@ -115,11 +122,17 @@ class StudySpec:
     proof_boxes: int
     horizon_periods: float
     grid: int | None
+    torque_headroom: float = 0.05
 
     @property
     def tau_max(self) -> float:
         """The actuator limit [N m]."""
         return float(self.hardware.tau_max)
+
+    @property
+    def torque_budget(self) -> float:
+        """The peak torque every design is given [N m]: ``(1 - torque_headroom) tau_max``."""
+        return (1.0 - self.torque_headroom) * self.tau_max
 
     def to_dict(self) -> dict:
         """JSON-friendly description (the ``study`` block of ``study.json``)."""
@@ -143,6 +156,8 @@ class StudySpec:
             "search": {"seed": self.seed, "restarts": self.restarts, "maxiter": self.maxiter,
                        "proof_boxes": self.proof_boxes, "grid": self.grid},
             "horizon_periods": self.horizon_periods,
+            "torque_headroom": self.torque_headroom,
+            "torque_budget_N_m": self.torque_budget,
         }
 
 
@@ -284,14 +299,24 @@ def study_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> StudySpe
     if isinstance(horizon, bool) or not isinstance(horizon, int | float) or not 0 < horizon <= 1e4:
         raise ConfigError(f"{source}: design.horizon_periods = {short_repr(horizon)} must lie in (0, 1e4] "
                           f"(periods of the first locked mode).")
+    headroom = design.get("torque_headroom", 0.05)
+    if isinstance(headroom, bool) or not isinstance(headroom, int | float) or not 0 <= headroom < 1:
+        raise ConfigError(f"{source}: design.torque_headroom = {short_repr(headroom)} must lie in [0, 1) "
+                          f"(the share of tau_max kept in reserve, e.g. 0.05).")
     grid = design.get("grid")
     if grid is not None:
         grid = _count(design, "grid", 0, 2, source)
-    canonical = json.dumps({k: data.get(k) for k in sorted(_SECTIONS)}, sort_keys=True, default=str)
-    return StudySpec(
-        source=source, hash=hashlib.sha256(canonical.encode()).hexdigest(), device=scenario.device,
+    spec = StudySpec(
+        source=source, hash="", device=scenario.device,
         plant=plant, uncertainty=unc, hardware=hw, min_disk_margin=disk, min_delay_margin=delay_margin,
         initial_deflection=q0, designs=designs, seed=_count(design, "seed", 0, 0, source),
         restarts=_count(design, "restarts", 3, 1, source), maxiter=_count(design, "maxiter", 150, 1, source),
         proof_boxes=_count(design, "proof_boxes", 64, 1, source), horizon_periods=float(horizon), grid=grid,
+        torque_headroom=float(headroom),
     )
+    from microbeam import __version__
+    from microbeam.io import to_jsonable
+
+    resolved = {k: v for k, v in spec.to_dict().items() if k not in ("file", "hash")}
+    canonical = json.dumps(to_jsonable({"microbeam": __version__, **resolved}), sort_keys=True)
+    return replace(spec, hash=hashlib.sha256(canonical.encode()).hexdigest())

@@ -99,6 +99,9 @@ def _assumptions(spec: StudySpec, plant: Plant) -> list[str]:
               f"ball-arithmetic proof covers full-state feedback only"),
         "noise and quantisation enter the noise RMS only" if not hw.noiseless else "no noise or quantisation",
         "the tuned and robust gains are the best found by their searches, not proven optima",
+        f"every design is given {100 * (1 - spec.torque_headroom):g} % of tau_max on the linearised sampled "
+        f"model (torque_headroom {spec.torque_headroom:g}); the saturated nonlinear run checks the real peak "
+        f"against tau_max",
     ]
     return out
 
@@ -188,7 +191,8 @@ def summarise(spec: StudySpec, plant: Plant, model: HubBeamModel, records: dict,
         "confirmation": me["confirmation"],
         "noise": me["noise"],
         "saturation_region": me["saturation_region"],
-        "comparison": {"reference": REFERENCE, "budget_tau_max_N_m": spec.tau_max, "designs": rows,
+        "comparison": {"reference": REFERENCE, "budget_N_m": spec.torque_budget, "tau_max_N_m": spec.tau_max,
+                       "designs": rows,
                        "verdicts": beaten},
         "designs": {k: v for k, v in records["designs"].items()},
         "assumptions": _assumptions(spec, plant),

@@ -228,8 +228,9 @@ class TuneProblem:
         -------
         tuple of numpy.ndarray
             ``(peak |tau| (P,), max |kq|, |kv| (P,))``; the peak is inf where the run failed. With
-            ``objective.sample_rate_hz`` the peak is that of the commanded samples of the sampled
-            linearised loop (:func:`~microbeam.control.tune.sampled.sampled_torque_peak`). The
+            ``objective.sample_rate_hz`` the peak is that of the law's commanded samples (its cubic
+            term included) on the sampled linearised plant
+            (:func:`~microbeam.control.tune.sampled.sampled_torque_peak`). The
             peak is taken over :func:`torque_samples` equally spaced samples (dense output of the
             lane-batched engine), with the law's own torque (:meth:`FeedbackLaw.torque`, a general
             cubic term included): the samples :func:`~microbeam.control.tune.scores.nominal_peak_torque`
@@ -248,7 +249,8 @@ class TuneProblem:
             nominal = np.zeros((1, self.uncertainty.dimension))
             sp = self.sampled_at(nominal, self.plant, controllers if one is None else one)
             a_nd = np.asarray(linearize(self.plant, controllers).state_matrix_nondim)
-            return sampled_torque_peak(sp, a_nd.reshape(-1, *a_nd.shape[-2:])), gain
+            cubic = (np.asarray(sysm.cm), np.asarray(sysm.kc))
+            return sampled_torque_peak(sp, a_nd.reshape(-1, *a_nd.shape[-2:]), cubic), gain
         y0 = loop.scales.to_nondim(initial_state(self.plant, o.initial_deflection))
         s_end = 2.0 * math.pi * o.torque_periods
         summ = integrate_batch(

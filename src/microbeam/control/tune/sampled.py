@@ -153,8 +153,13 @@ def sampled_decay(sp: SampledPoints, a_closed: np.ndarray) -> np.ndarray:
         return -sp.rate_hz * np.log(rho)
 
 
-def sampled_torque_peak(sp: SampledPoints, a_closed: np.ndarray) -> np.ndarray:
-    """Peak commanded ``|u[k]|`` [N m] of the sampled linearised loops from the initial deflection.
+def sampled_torque_peak(sp: SampledPoints, a_closed: np.ndarray, cubic: tuple | None = None) -> np.ndarray:
+    """Peak commanded ``|u[k]|`` [N m] of the sampled loops from the initial deflection.
+
+    The plant is the linearised one (ZOH with the delay); the command is the law's own, its cubic
+    term ``kc (cm.q)^3`` of eq. (15) included when ``cubic`` is given (at the paper's deflection it
+    adds 7 % to the first command of a tuned design), so ``z[k+1] = Aa z[k] + Ba u[k]`` with
+    ``u[k] = K x[k] + kc (cm.q[k])^3``.
 
     Parameters
     ----------
@@ -162,23 +167,31 @@ def sampled_torque_peak(sp: SampledPoints, a_closed: np.ndarray) -> np.ndarray:
         One sampled plant (S = 1: the nominal plant).
     a_closed : numpy.ndarray
         ``(P, 2n, 2n)`` closed-loop state matrices of P candidates on it.
+    cubic : tuple, optional
+        ``(cm (P, n), kc (P,))`` of the laws in the plant's units (``PolySystem.cm``, ``.kc``).
 
     Returns
     -------
     numpy.ndarray
         ``(P,)`` peak torques (inf where the response grows beyond 1e6 times its start).
     """
-    f, k = _closed(sp, a_closed[:, None])
-    f, k = f[:, 0], k[:, 0]
+    k = feedback_row(sp.a_open[0], a_closed, sp.beta[0])
     n2 = k.shape[-1]
-    z = np.zeros((f.shape[0], f.shape[-1]))
+    aa, ba = sp.aa[0], sp.ba[0]
+    z = np.zeros((k.shape[0], aa.shape[-1]))
     z[:, :n2] = sp.x0[0]
-    peak = np.zeros(f.shape[0])
-    for _ in range(sp.steps + 1):
-        peak = np.maximum(peak, np.abs(np.einsum("pi,pi->p", k, z[:, :n2])))
-        z = np.einsum("pij,pj->pi", f, z)
+    cm, kc = (None, None) if cubic is None else (np.atleast_2d(cubic[0]), np.atleast_1d(cubic[1]))
+    peak = np.zeros(k.shape[0])
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging candidate overflows: inf below
+        for _ in range(sp.steps + 1):
+            u = np.einsum("pi,pi->p", k, z[:, :n2])
+            if cm is not None:
+                u = u + kc * np.einsum("pi,pi->p", cm, z[:, : n2 // 2]) ** 3
+            peak = np.maximum(peak, np.abs(u))
+            z = z @ aa.T + u[:, None] * ba[None, :]
     scale = np.max(np.abs(sp.x0[0]))
-    grown = ~np.isfinite(z).all(axis=-1) | (np.max(np.abs(z), axis=-1) > 1e6 * scale)
+    with np.errstate(invalid="ignore"):
+        grown = ~np.isfinite(z).all(axis=-1) | (np.max(np.abs(z), axis=-1) > 1e6 * scale) | ~np.isfinite(peak)
     return np.where(grown, np.inf, peak * sp.torque_unit[0])
 
 

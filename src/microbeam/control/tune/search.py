@@ -343,7 +343,9 @@ def tune(
         margins = stability_margins(problem.plant, ctrl, hw if obj.sample_rate_hz is not None else None)
         advance(1)
     check = space.check(model, gains)
-    constraints = _constraints(obj, check, cert, peak, problem.nominal_response(ctrl)[1])
+    searched_peak, gain = problem.nominal_response(ctrl)  # the peak the search bounded (sampled if tuned so)
+    checked = float(np.ravel(searched_peak)[0]) if obj.sample_rate_hz is not None else peak
+    constraints = _constraints(obj, check, cert, checked, gain)
     constraints.update(hardware_constraints(obj, problem.plant, ctrl))
     search = {
         "objective_value": f_best,
