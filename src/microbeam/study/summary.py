@@ -52,8 +52,9 @@ def verdicts(rows: list[dict], reference: str = REFERENCE) -> list[str]:
             if r["name"] == reference or math.isnan(a):
                 continue
             if math.isnan(b) or ((a > b) if c.larger else (a < b)):
-                shown = f"{b:.4g}" if math.isfinite(b) else ("-" if math.isnan(b) else str(b))
-                out.append(f"{r['name']} beats {reference} on the {c.label}: {a:.4g} against {shown}"
+                digits = next((d for d in range(4, 13) if f"{a:.{d}g}" != f"{b:.{d}g}"), 12)
+                shown = f"{b:.{digits}g}" if math.isfinite(b) else ("-" if math.isnan(b) else str(b))
+                out.append(f"{r['name']} beats {reference} on the {c.label}: {a:.{digits}g} against {shown}"
                            f"{' ' + c.unit if c.unit not in ('', '1') else ''}.")
     return out
 
