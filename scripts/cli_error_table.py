@@ -81,6 +81,12 @@ CASES: list[tuple[str, list[str]]] = [
     ("missing gains file", ["design", "--gains-file", "none.json"]),
     ("gains file that is not JSON", ["design", "--gains-file", "afile"]),
     ("gains file and gain flags", ["design", "--gains-file", "gains.json", "--eps", "2"]),
+    ("gains file of an unknown family", ["design", "--gains-file", "family.json"]),
+    ("N-mode gains file with an unknown key", ["design", "--gains-file", "nmodekey.json"]),
+    ("N-mode gains file with a list gain", ["design", "--gains-file", "nmodelist.json"]),
+    ("N-mode gains on a plant with fewer modes", ["simulate", "--gains-file", "nmode.json", "--modes", "1"]),
+    ("N-mode gains for a one-mode map", ["map", "--gains-file", "nmode.json", "--modes", "2"]),
+    ("N-mode gains in a sweep's [gains] file", ["sweep", "nmode.toml", "--store", "n.zarr"]),
     ("unknown controller", ["simulate", "--controller", "mpc"]),
     ("unknown method", ["simulate", "--method", "euler"]),
     ("rtol out of range", ["simulate", "--rtol", "0"]),
@@ -158,6 +164,13 @@ def prepare(tmp: Path) -> Path:
     (tmp / "kg.toml").write_text('[device]\nlength = "500 kg"\n')
     (tmp / "modes50.toml").write_text("[model]\nmodes = 50\n")
     (tmp / "gains.json").write_text(json.dumps({"abar": [1, 1.8, 1], "epsbar": 1, "omegabar": 0.2}))
+    nmode = {"family": "nmode", "design_modes": 2, "kappabar": 1.0, "sigmabar": 19.94, "betabar": 19.39,
+             "epsbar": 0.1868, "omegabar": 91.12}
+    (tmp / "nmode.json").write_text(json.dumps(nmode))
+    (tmp / "family.json").write_text(json.dumps({**nmode, "family": "pid"}))
+    (tmp / "nmodekey.json").write_text(json.dumps({**nmode, "abar": [1, 1.8, 1]}))
+    (tmp / "nmodelist.json").write_text(json.dumps({**nmode, "sigmabar": [19.94, 20.0]}))
+    (tmp / "nmode.toml").write_text(SPEC.replace("[gains]\n", '[gains]\nfile = "nmode.json"\n'))
     (tmp / "afile").write_text("not json\n")
     study = '[uncertainty]\nlength = [-0.1, 0.1]\n[hardware]\ntau_max = "100 pN*m"\nsample_rate = "2 MHz"\n'
     (tmp / "study.toml").write_text(study)

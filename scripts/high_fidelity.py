@@ -40,7 +40,7 @@ import numpy as np
 
 from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS, Gains, design_controlled_lagrangian
-from microbeam.control.gains import load_gains_file
+from microbeam.control.gains_file import load_gains_file
 from microbeam.integrate import SolverOptions
 from microbeam.io import to_jsonable
 from microbeam.model.assembly import HubBeamModel

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from microbeam.control.gains import load_gains_file
+from microbeam.control.gains_file import load_gains_file
 
 QUICK = ("--maxiter", "5", "--restarts", "1")
 
@@ -185,13 +185,6 @@ def test_tune_gains_out_feeds_a_sweep_spec_in_real_processes(tmp_path, repo_root
     assert [r.returncode for r in runs] == [0, 0], [r.stderr for r in runs]
     eps = [json.loads(r.stdout)["gains"]["epsbar"] for r in runs]
     assert eps == [0.7, 0.7]
-
-
-def test_gains_out_refuses_an_nmode_design_before_work(tmp_path, repo_root):
-    proc = _microbeam(["tune", "--uncertainty", "length=-0.1:0.1", "--modes", "2", "--design-modes", "2",
-                       "--gains-out", tmp_path / "g.json"], repo_root, timeout=120)
-    assert proc.returncode == 2 and "--gains-out writes the one-mode gains" in proc.stderr
-    assert not (tmp_path / "g.json").exists()
 
 
 def test_tune_takes_the_kinetics_of_the_plant_in_a_real_process(repo_root):

@@ -13,21 +13,16 @@ import typer
 from rich.markup import escape
 
 from microbeam.cli.common import (
-    AOpt,
     CliExitError,
     ConfigOpt,
-    EpsOpt,
-    GainsFileOpt,
     JsonOpt,
-    OmegaOpt,
-    SiOpt,
     console,
-    gains_from_cli,
     output_figure,
     print_json,
     scenario_model,
     write_figure,
 )
+from microbeam.cli.gains_input import AOpt, EpsOpt, GainsFileOpt, OmegaOpt, SiOpt, design_from_cli
 from microbeam.errors import ParameterError
 
 __all__ = ["EXIT_STATUS", "certify_cmd"]
@@ -38,11 +33,9 @@ EXIT_STATUS = {"proved": 0, "counterexample": 3, "undecided": 4}
 
 def _controller(design: str, config: Path | None, n_plant: int, a, eps, omega, si, gains_file):
     from microbeam.control.baselines import design_lqr
-    from microbeam.control.lagrangian import design_controlled_lagrangian
 
     if design == "cl":
-        model = scenario_model(config, 1, None, None, design=True)
-        return design_controlled_lagrangian(model, gains_from_cli(model, a, eps, omega, si, gains_file))
+        return design_from_cli(config, a, eps, omega, si, gains_file, n_plant=n_plant).controller
     if design == "lqr":
         if any(v is not None for v in (a, eps, omega, gains_file)) or si:
             raise ParameterError("--design lqr takes no gains (--a/--eps/--omega/--si/--gains-file); "
@@ -81,9 +74,9 @@ def certify_cmd(
     modes: Annotated[int | None, typer.Option(
         "--modes", help="Modes N of the plant (default: model.modes of the config, else 1).")] = None,
     design: Annotated[str, typer.Option(
-        "--design", help="cl: the one-mode controlled Lagrangian of the gains (paper defaults, flags "
-                         "or --gains-file, e.g. from tune); lqr: LQR (Q = I, R = 1) on the N-mode "
-                         "model.")] = "cl",
+        "--design", help="cl: the controlled Lagrangian of the gains (paper defaults, flags or "
+                         "--gains-file, e.g. from tune; an N-mode file gives the N-mode CL); lqr: LQR "
+                         "(Q = I, R = 1) on the N-mode model.")] = "cl",
     a: AOpt = None,
     eps: EpsOpt = None,
     omega: OmegaOpt = None,
@@ -122,7 +115,9 @@ def certify_cmd(
         if any(v is not None for v in (uncertainty, fs, modes, figure)) or design != "cl":
             raise ParameterError("--attraction proves the one-mode CL loop's region of attraction; drop "
                                  "--uncertainty, --fs, --modes, --design and --figure.")
-        _attraction(_controller(design, config, 1, a, eps, omega, si, gains_file), tau_max, as_json)
+        cl = design_from_cli(config, a, eps, omega, si, gains_file)
+        cl.require_paper("--attraction")
+        _attraction(cl.controller, tau_max, as_json)
         return
     if tau_max is not None:
         raise ParameterError(f"--tau-max {tau_max:g} needs --attraction.")

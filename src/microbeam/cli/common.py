@@ -13,8 +13,7 @@
 * **Ctrl-C.** :class:`Command` (the class of every command) turns an interrupt into exit
   status 130 and one line saying what was kept.
 
-The module is longer than the package's ~400-line rule because it is the one module every
-command shares: the writers and :class:`Command` share the record of written files.
+The gain options and the controller they give are in :mod:`microbeam.cli.gains_input`.
 """
 
 from __future__ import annotations
@@ -37,30 +36,24 @@ from microbeam.io import check_output_dir, check_output_file, to_jsonable
 
 __all__ = [
     "DEFAULT_CLI_METHOD",
-    "AOpt",
     "AtolOpt",
     "CliExitError",
     "Command",
     "ConfigOpt",
     "DatasetOutOpt",
     "DesignNonlinearityOpt",
-    "EpsOpt",
     "FigureOpt",
-    "GainsFileOpt",
     "JsonOpt",
     "KineticsOpt",
     "LengthScaleOpt",
     "MethodOpt",
     "ModesOpt",
     "NonlinearityOpt",
-    "OmegaOpt",
     "RtolOpt",
-    "SiOpt",
     "check_batch_memory",
     "console",
     "fmt",
     "fmt_value",
-    "gains_from_cli",
     "matrix_table",
     "output_dir",
     "output_figure",
@@ -347,7 +340,7 @@ def check_batch_memory(n_modes: int, batch: int, what: str, fix: str) -> None:
 
 
 # --------------------------------------------------------------------------------------------------
-# Inputs: scenario and gains
+# Inputs: the scenario (the gains: microbeam.cli.gains_input)
 # --------------------------------------------------------------------------------------------------
 def plant_modes(config: Path | None, modes: int | None) -> int:
     """Modes N of the plant: ``--modes``, else the scenario's ``[model] modes``, else 1 (checked)."""
@@ -391,51 +384,3 @@ DesignNonlinearityOpt = Annotated[str | None, typer.Option(
     "--design-nonlinearity", help="Cubic of the design model: stretching, inextensible or linear; "
                                   "default: the config's [model] nonlinearity, else stretching "
                                   "(the paper's eq. 1).")]
-
-
-def gains_from_flags(a: list[float] | None, eps: float | None, omega: float | None):
-    """Normalised gains from the flags, the defaults filling in what is not given."""
-    from microbeam.control.gains import DEFAULT_GAINS, Gains
-
-    g = DEFAULT_GAINS
-    return Gains(
-        abar=tuple(a) if a is not None else g.abar,
-        epsbar=g.epsbar if eps is None else eps,
-        omegabar=g.omegabar if omega is None else omega,
-    )
-
-
-AOpt = Annotated[tuple[float, float, float] | None,
-                 typer.Option("--a", help="abar1 abar2 abar3: M-hat^-1 relative to M^-1 (eq. 10).")]
-EpsOpt = Annotated[float | None, typer.Option(
-    "--epsbar", "--eps", help="epsbar = eps/(m22 omega_1^2) (eq. 20), the name of every gains file; "
-                              "--eps is an alias.")]
-OmegaOpt = Annotated[float | None, typer.Option("--omega", help="omegabar = omega/(m22 omega_1) (eq. 14).")]
-SiOpt = Annotated[bool, typer.Option("--si", help="Read --a/--eps/--omega as SI values.")]
-GainsFileOpt = Annotated[Path | None, typer.Option(
-    "--gains-file", help="JSON file of normalised gains ({'abar': [...], 'epsbar': e, 'omegabar': w}, "
-                         "or the output of tune/design --json); not combined with --a/--eps/--omega/--si.")]
-
-
-def gains_from_cli(model, a, eps, omega, si: bool, gains_file: Path | None = None):
-    """Gains from the CLI flags (normalised, or SI with ``--si``), or from ``--gains-file``.
-
-    The file holds all five normalised gains, so it is not combined with the gain flags: both
-    given is an error (docs/cli.md), not a silent precedence.
-    """
-    from microbeam.control.gains import DEFAULT_GAINS, Gains, GainsSI, load_gains_file
-
-    if gains_file is not None:
-        given = [f for f, v in (("--a", a), ("--eps", eps), ("--omega", omega), ("--si", si or None))
-                 if v is not None]
-        if given:
-            raise CliExitError(2, f"error: --gains-file {str(gains_file)!r} and {'/'.join(given)} both give "
-                                  f"gains; use one (the file holds all five normalised gains).")
-        return load_gains_file(gains_file)
-    if not si:
-        return gains_from_flags(list(a) if a else None, eps, omega)
-    d = DEFAULT_GAINS.to_si(model)
-    a = a or (d.a1, d.a2, d.a3)
-    return Gains.from_si(model, GainsSI(a1=a[0], a2=a[1], a3=a[2],
-                                        eps=d.eps if eps is None else eps,
-                                        omega=d.omega if omega is None else omega))

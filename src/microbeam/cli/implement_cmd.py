@@ -19,18 +19,12 @@ import typer
 
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
-    AOpt,
     CliExitError,
     ConfigOpt,
-    EpsOpt,
     FigureOpt,
-    GainsFileOpt,
     JsonOpt,
     KineticsOpt,
     ModesOpt,
-    OmegaOpt,
-    SiOpt,
-    gains_from_cli,
     output_figure,
     output_file,
     print_json,
@@ -40,6 +34,7 @@ from microbeam.cli.common import (
     write_figure,
     write_outputs,
 )
+from microbeam.cli.gains_input import AOpt, EpsOpt, GainsFileOpt, OmegaOpt, SiOpt, design_from_cli
 from microbeam.errors import ParameterError
 
 __all__ = ["ObserverKind", "implement_cmd"]
@@ -185,7 +180,6 @@ def implement_cmd(
     Lyapunov equation) and the status of a hybrid nonlinear run (continuous plant, sampled law).
     Exit status 4 when the hybrid run diverges.
     """
-    from microbeam.control.lagrangian import design_controlled_lagrangian
     from microbeam.implement import Implementation, NoiseSpec
     from microbeam.model.plant import Plant
 
@@ -214,9 +208,8 @@ def implement_cmd(
         )
     output_file(out, "--out", NETCDF_SUFFIXES)  # the output-path policy of every command (microbeam.io)
     output_figure(plot)
-    design = scenario_model(config, 1, None, None, design=True)
     plant = Plant.from_model(scenario_model(config, modes, None, None, kinetics=kinetics))
-    ctrl = design_controlled_lagrangian(design, gains_from_cli(design, a, eps, omega, si, gains_file))
+    ctrl = design_from_cli(config, a, eps, omega, si, gains_file, n_plant=plant.model.n_modes).controller
     spec = NoiseSpec.parse(noise) if noise is not None else None
     common = {"sensors": sensors, "observer": observer.value, "noise": spec, "tau_max": tau_max, "seed": seed}
     if as_map:

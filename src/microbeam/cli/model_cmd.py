@@ -11,22 +11,16 @@ import numpy as np
 import typer
 
 from microbeam.cli.common import (
-    AOpt,
     CliExitError,
     ConfigOpt,
     DesignNonlinearityOpt,
-    EpsOpt,
-    GainsFileOpt,
     JsonOpt,
     KineticsOpt,
     LengthScaleOpt,
     ModesOpt,
     NonlinearityOpt,
-    OmegaOpt,
-    SiOpt,
     console,
     fmt,
-    gains_from_cli,
     matrix_table,
     output_file,
     plant_modes,
@@ -36,6 +30,16 @@ from microbeam.cli.common import (
     table,
     working,
     wrote,
+)
+from microbeam.cli.gains_input import (
+    AOpt,
+    EpsOpt,
+    GainsFileOpt,
+    OmegaOpt,
+    SiOpt,
+    design_inputs_from_cli,
+    design_label,
+    design_law,
 )
 
 __all__ = ["design_cmd", "model_cmd"]
@@ -124,28 +128,33 @@ def design_cmd(
     design_nonlinearity: DesignNonlinearityOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Check controlled-Lagrangian gains (eqs. 21-26) and print the certificate."""
+    """Check controlled-Lagrangian gains (eqs. 21-26; their N-mode form for an N-mode gains file) and print
+    the certificate."""
     from microbeam.closed_loop import linearize
     from microbeam.control.certificate import check_gains
-    from microbeam.control.lagrangian import design_controlled_lagrangian
+    from microbeam.control.nmode.conditions import check_nmode_gains
 
-    model = scenario_model(config, 1, None, None, nonlinearity=design_nonlinearity, design=True)
-    gains = gains_from_cli(model, a, eps, omega, si, gains_file)
-    a1, a2, a3 = (float(x) for x in gains.abar)
-    if a1 * a3 - a2**2 == 0.0 or a1 == a2 == 0.0:  # eq. (26) needs them; the Hessian divides by them
-        raise CliExitError(2, f"error: --a gives abar = ({a1:g}, {a2:g}, {a3:g}), for which a1 a3 - a2^2 = 0 "
-                              f"(or a1 = a2 = 0): the shaped inertia of eq. (10) is singular and eq. (26) "
-                              f"cannot be checked; choose gains with a1 a3 != a2^2, e.g. --a 1 1.9 4.")
-    chk = check_gains(model, gains)
-    ctrl = design_controlled_lagrangian(model, gains, check=False)
-    lin = linearize(model, ctrl)
+    model, gains, family = design_inputs_from_cli(config, a, eps, omega, si, gains_file,
+                                                  nonlinearity=design_nonlinearity)
+    if family == "paper":
+        a1, a2, a3 = (float(x) for x in gains.abar)
+        if a1 * a3 - a2**2 == 0.0 or a1 == a2 == 0.0:  # eq. (26) needs them; the Hessian divides by them
+            raise CliExitError(2, f"error: --a gives abar = ({a1:g}, {a2:g}, {a3:g}), for which a1 a3 "
+                                  f"- a2^2 = 0 (or a1 = a2 = 0): the shaped inertia of eq. (10) is singular "
+                                  f"and eq. (26) cannot be checked; choose gains with a1 a3 != a2^2, e.g. "
+                                  f"--a 1 1.9 4.")
+        chk = check_gains(model, gains)
+    else:
+        chk = check_nmode_gains(model, gains)
+    lin = linearize(model, design_law(model, gains, check=False))
     out = chk.to_dict()
     out["gains_si"] = gains.to_si(model).to_dict()
     out["closed_loop_eigenvalues"] = lin.eigenvalues
     if as_json:
         print_json(out)
     else:
-        say(("Controlled-Lagrangian design", "bold"), f" on the Table-1-type model: {gains}")
+        say(("Controlled-Lagrangian design", "bold"),
+            f" on {design_label(model, family)} of the Table-1-type device: {gains}")
         say("SI gains: " + ", ".join(f"{k} = {v:.6e}" for k, v in out["gains_si"].items()))
         console.print(table("Stability conditions (eqs. 22-26)", ("eq.", "condition", "value (SI)", "margin",
                                                                   "holds"),

@@ -13,19 +13,13 @@ import typer
 
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
-    AOpt,
     ConfigOpt,
     DesignNonlinearityOpt,
-    EpsOpt,
-    GainsFileOpt,
     JsonOpt,
     KineticsOpt,
     NonlinearityOpt,
-    OmegaOpt,
-    SiOpt,
     check_batch_memory,
     console,
-    gains_from_cli,
     output_figure,
     output_file,
     plant_modes,
@@ -38,6 +32,7 @@ from microbeam.cli.common import (
     write_figure,
     write_outputs,
 )
+from microbeam.cli.gains_input import AOpt, EpsOpt, GainsFileOpt, OmegaOpt, SiOpt, design_from_cli
 from microbeam.errors import ParameterError
 
 PlantModesOpt = Annotated[int | None, typer.Option(
@@ -49,13 +44,11 @@ GridOpt = Annotated[int, typer.Option("--grid", help="Grid points in delta used 
 
 
 def _design(config: Path | None, a, eps, omega, si: bool, gains_file: Path | None = None,
-            nonlinearity: str | None = None):
-    """Design model (one mode, the config's theory, eq. 2 kinetics), gains and CL controller (flags)."""
-    from microbeam.control.lagrangian import design_controlled_lagrangian
-
-    model = scenario_model(config, 1, None, None, nonlinearity=nonlinearity, design=True)
-    gains = gains_from_cli(model, a, eps, omega, si, gains_file)
-    return model, gains, design_controlled_lagrangian(model, gains)
+            nonlinearity: str | None = None, n_plant: int | None = None, modes_flag: str = "--modes"):
+    """The CL design of the gain options (:func:`microbeam.cli.gains_input.design_from_cli`): the
+    one-mode design model (eq. 2 kinetics), or the K-mode one of an N-mode gains file."""
+    return design_from_cli(config, a, eps, omega, si, gains_file, n_plant=n_plant, nonlinearity=nonlinearity,
+                           modes_flag=modes_flag)
 
 
 def _range(delta_range: tuple[float, float] | None) -> tuple[float, float]:
@@ -118,7 +111,8 @@ def robustness_cmd(
     lo, hi = _range(delta_range)
     n_plant = plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
-    model, gains, ctrl = _design(config, a, eps, omega, si, gains_file, design_nonlinearity)
+    cl = _design(config, a, eps, omega, si, gains_file, design_nonlinearity, n_plant)
+    model, gains, ctrl = cl.model, cl.gains, cl.controller
     from microbeam.model.plant import Plant
 
     plant = Plant.from_model(scenario_model(config, n_plant, None, None, kinetics=kinetics,
@@ -151,7 +145,7 @@ def robustness_cmd(
     if as_json:
         print_json(out)
         return
-    say((f"Robustness to {param}", "bold"), f": CL controller ({gains}) designed on the one-mode model, "
+    say((f"Robustness to {param}", "bold"), f": CL controller ({gains}) designed on {cl.label}, "
         f"plant with N = {n_plant} mode(s), theory '{model.theory}', delta in [{lo:g}, {hi:g}] "
         f"({res.deltas.size} grid points)")
     say("Nominal closed loop: ", ("asymptotically stable", "green") if res.nominal_stable
@@ -222,7 +216,8 @@ def montecarlo_cmd(
     spec = parse_param_spec(param)
     n_confirm = _confirm_count(confirm)
     n_plant = plant_modes(config, modes)
-    model, gains, ctrl = _design(config, a, eps, omega, si, gains_file)
+    cl = _design(config, a, eps, omega, si, gains_file, n_plant=n_plant)
+    model, gains, ctrl = cl.model, cl.gains, cl.controller
     res = monte_carlo(model, ctrl, spec, samples, seed, n_modes=n_plant, interval=interval,
                       progress=not as_json, confirm=n_confirm, confirm_periods=confirm_periods,
                       chunk=min(512, plants_per_batch(n_plant)))  # batches that fit in memory
@@ -284,7 +279,7 @@ def spillover_cmd(
     = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """The CL controller designed on the one-mode model applied to plants with N = 1..max-modes modes.
+    """The CL controller (one-mode, or K-mode from an N-mode file) on plants of N = 1 (K)..max-modes modes.
 
     For each N: nominal stability, largest closed-loop real part, eigenvalue
     margin min(-Re lambda), least-damped pole, and the critical relative
@@ -299,17 +294,19 @@ def spillover_cmd(
         raise ParameterError(f"--max-modes {max_modes} must be >= 1.")
     check_n_modes(max_modes)
     check_batch_memory(max_modes, 101, "the 101 grid plants per mode count", "lower --max-modes")
-    model, gains, ctrl = _design(config, a, eps, omega, si, gains_file)
-    with working(not as_json, f"spillover over N = 1..{max_modes} modes"):
-        res = spillover(model, ctrl, max_modes=max_modes, name=param, delta_range=(lo, hi),
+    cl = _design(config, a, eps, omega, si, gains_file, n_plant=max_modes, modes_flag="--max-modes")
+    model, gains, ctrl = cl.model, cl.gains, cl.controller
+    n_min = model.n_modes  # the law reads the design model's modes: plants have at least as many
+    with working(not as_json, f"spillover over N = {n_min}..{max_modes} modes"):
+        res = spillover(model, ctrl, max_modes=max_modes, min_modes=n_min, name=param, delta_range=(lo, hi),
                         simulate_worst=not no_simulate, t_end=t_end)
     out = res.to_dict()
     out["gains"] = gains.to_dict()
     if as_json:
         print_json(out)
         return
-    say(("Spillover", "bold"), f": CL controller ({gains}) designed on the one-mode model, plants with "
-        f"N = 1..{max_modes} modes; critical changes of {param} in [{lo:g}, {hi:g}]")
+    say(("Spillover", "bold"), f": CL controller ({gains}) designed on {cl.label}, plants with "
+        f"N = {n_min}..{max_modes} modes; critical changes of {param} in [{lo:g}, {hi:g}]")
     rows = [(str(c.n_modes), "yes" if c.nominal_stable else ("NO", "red"), f"{c.max_real_rad_s:.4g}",
              f"{c.margin_rad_s:.4g}", f"{c.least_damped_frequency_rad_s:.3e}", f"{c.least_damped_ratio:.2g}",
              *("none" if x is None else f"{x.delta:.5f}" for x in (c.lower, c.upper))) for c in res.cases]
@@ -363,7 +360,9 @@ def map_cmd(
     lo, hi = _range(delta_range)
     n_plant = plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
-    model, gains, _ = _design(config, a, eps, omega, si, gains_file)
+    cl = _design(config, a, eps, omega, si, gains_file)
+    cl.require_paper("map (its axes are abar1..omegabar)")
+    model, gains = cl.model, cl.gains
     ds = robustness.stability_map(model, gains, param, tuple(axes),
                                   (np.linspace(x[0], x[1], x[2]), np.linspace(y[0], y[1], y[2])),
                                   delta_range=(lo, hi), n_grid=grid, n_modes=n_plant, progress=not as_json)

@@ -20,24 +20,18 @@ import typer
 from microbeam.cli.common import (
     DEFAULT_CLI_METHOD,
     NETCDF_SUFFIXES,
-    AOpt,
     AtolOpt,
     CliExitError,
     ConfigOpt,
     DatasetOutOpt,
     DesignNonlinearityOpt,
-    EpsOpt,
-    GainsFileOpt,
     JsonOpt,
     KineticsOpt,
     LengthScaleOpt,
     MethodOpt,
     ModesOpt,
     NonlinearityOpt,
-    OmegaOpt,
     RtolOpt,
-    SiOpt,
-    gains_from_cli,
     output_dir,
     output_figure,
     output_file,
@@ -48,6 +42,15 @@ from microbeam.cli.common import (
     scenario_model,
     write_outputs,
     wrote,
+)
+from microbeam.cli.gains_input import (
+    AOpt,
+    EpsOpt,
+    GainsFileOpt,
+    OmegaOpt,
+    SiOpt,
+    design_from_cli,
+    gains_from_flags,
 )
 
 __all__ = ["ControllerKind", "reproduce_cmd", "simulate_cmd", "step_estimate"]
@@ -192,12 +195,13 @@ def simulate_cmd(
     = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Simulate one nonlinear closed-loop run (plant with --modes modes, controller on 1 mode).
+    """Simulate one nonlinear closed-loop run (plant with --modes modes, controller on 1 mode, or on K
+    modes for an N-mode --gains-file).
 
     With --controller pd, --eps and --omega are the PD gains kpbar = kp/(m22 omega_1^2) and
     kdbar = kd/(m22 omega_1) (the CL law with abar = (1, 1, 1) is this PD).
     """
-    from microbeam.control import design_controlled_lagrangian, design_lqr, design_pd
+    from microbeam.control import design_lqr, design_pd
     from microbeam.integrate import SolverOptions, Status
     from microbeam.model.plant import Plant
     from microbeam.simulate import initial_state
@@ -213,12 +217,13 @@ def simulate_cmd(
     _check_initial_state(q_f0, design.device.thickness, opts.bound)
     _check_budget(opts, n_plant, t_end, 1.0 / design.omega1)
     if controller is ControllerKind.cl:
-        ctrl = design_controlled_lagrangian(design, gains_from_cli(design, a, eps, omega, si, gains_file))
+        ctrl = design_from_cli(config, a, eps, omega, si, gains_file, n_plant=n_plant, theory=theory,
+                               length_scale=length_scale, nonlinearity=design_nonlinearity).controller
     elif controller is ControllerKind.pd:
         if a is not None or si or gains_file is not None:
             raise CliExitError(2, "error: --controller pd takes only --eps (kpbar) and --omega (kdbar); "
                                   "drop --a/--si/--gains-file.")
-        g = gains_from_cli(design, None, eps, omega, False)
+        g = gains_from_flags(None, eps, omega)
         ctrl = design_pd(design, g.epsbar, g.omegabar)
     else:
         if a is not None or eps is not None or omega is not None or si or gains_file is not None:

@@ -4,7 +4,8 @@ It parses the flags, calls :func:`microbeam.control.tune` (and, with ``--plot``,
 :func:`microbeam.control.pareto_front`; on an N-mode plant also
 :func:`microbeam.control.compare_designs`) and prints. ``--json`` prints the result's
 ``to_dict()``; its ``gains`` entry is what ``--gains-file`` reads
-(:func:`microbeam.control.gains.load_gains_file`).
+(:func:`microbeam.control.gains_file.read_gains_file`), and ``--gains-out`` writes a gains file
+of the design's family (the N-mode one with ``--design-modes K > 1``).
 """
 
 from __future__ import annotations
@@ -194,8 +195,9 @@ def tune_cmd(
         typer.Option(
             "--gains-out",
             help="Also write the tuned normalised gains to this JSON file ({'abar': [...], 'epsbar': e, "
-            "'omegabar': w}): --gains-file of every command and [gains] file of a sweep spec read it "
-            "(one-mode designs only).",
+            "'omegabar': w}; with --design-modes K > 1 {'family': 'nmode', 'design_modes': K, "
+            "'kappabar': ..., ...}): --gains-file of every command reads it, a sweep's [gains] file the "
+            "one-mode gains.",
         ),
     ] = None,
     as_json: JsonOpt = False,
@@ -211,16 +213,13 @@ def tune_cmd(
     eq. (26).
     """
     from microbeam.control import TuneObjective, default_space, pareto_front
+    from microbeam.control.gains_file import nmode_gains_record
     from microbeam.control.tune import tune
     from microbeam.figures import FIGURE_SUFFIXES
     from microbeam.model.scenario import load_config
 
     output_file(plot, "--plot", FIGURE_SUFFIXES)  # the path policy of every command (microbeam.io)
     output_file(gains_out, "--gains-out", (".json",))
-    if gains_out is not None and design_modes != 1:
-        raise CliExitError(2, f"error: --gains-out writes the one-mode gains (abar, epsbar, omegabar); the "
-                              f"{design_modes}-mode design has other gains, so drop --gains-out or use "
-                              f"--design-modes 1 (its gains are in the --json output).")
     sc = load_config(config)
     n_plant = modes if modes is not None else (sc.modes or 1)
     if n_plant < 1 or design_modes < 1:
@@ -286,7 +285,8 @@ def tune_cmd(
         out["pareto"] = front.to_dict()
         out["plot"] = str(plot)
     if gains_out is not None and res.check.valid:
-        write_json_atomic(res.gains.to_dict(), gains_out)
+        record = res.gains.to_dict() if design_modes == 1 else nmode_gains_record(res.gains, design_modes)
+        write_json_atomic(record, gains_out)
         out["gains_file"] = str(gains_out)
     if as_json:
         print_json(out)

@@ -27,7 +27,6 @@ from microbeam.errors import ParameterError
 from microbeam.model.assembly import HubBeamModel
 
 __all__ = ["DEFAULT_GAINS", "GAIN_NAMES", "Gains", "GainsSI", "check_damping_gain", "check_gain",
-           "load_gains_file",
            "require_one_mode"]
 
 
@@ -218,66 +217,6 @@ def require_one_mode(model: HubBeamModel, what: str) -> None:
             f"design model has kinetics = {model.kinetics!r}; design on HubBeamModel.from_device(..., "
             f"kinetics='paper') and judge the controller on the {model.kinetics!r} plant."
         )
-
-
-def load_gains_file(path) -> Gains:
-    """Read normalised gains from a JSON file (``--gains-file``).
-
-    The file holds ``{"abar": [a1, a2, a3], "epsbar": e, "omegabar": w}``, or an object
-    with such a ``"gains"`` entry -- the JSON that ``microbeam tune --json`` and
-    ``microbeam design --json`` print, so tuned gains feed every other command.
-
-    Parameters
-    ----------
-    path : str or Path
-        The JSON file.
-
-    Returns
-    -------
-    Gains
-        The gains.
-
-    Raises
-    ------
-    ConfigError
-        If the file is missing, unreadable, not JSON, or has no valid gains.
-    """
-    import json
-
-    from microbeam.errors import ConfigError, short_repr
-    from microbeam.model.scenario import read_text_file
-
-    text = read_text_file(path, "Gains file", "check the path passed to --gains-file")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"Gains file {str(path)!r} is not valid JSON: {exc}.") from None
-    except RecursionError:
-        raise ConfigError(f"Gains file {str(path)!r} is nested too deeply to be a gains file; it must hold "
-                          f"{{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}}.") from None
-    if isinstance(data, dict) and isinstance(data.get("gains"), dict):
-        data = data["gains"]
-    keys = {"abar", "epsbar", "omegabar"}
-    if not isinstance(data, dict) or not keys <= set(data):
-        raise ConfigError(
-            f"Gains file {str(path)!r} must hold {{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}} "
-            f"(or an object with such a 'gains' entry, as `microbeam tune --json` prints)."
-        )
-    abar = data["abar"]
-    if not isinstance(abar, list) or len(abar) != 3 or not all(
-            isinstance(a, int | float) and not isinstance(a, bool) for a in abar):
-        raise ConfigError(
-            f"Gains file {str(path)!r}: 'abar' = {short_repr(abar)} must be a list of three numbers "
-            f"[a1, a2, a3]."
-        )
-    for key in ("epsbar", "omegabar"):
-        if not isinstance(data[key], int | float) or isinstance(data[key], bool):
-            raise ConfigError(f"Gains file {str(path)!r}: {key!r} = {short_repr(data[key])} must be a "
-                              f"number.")
-    try:
-        return Gains(abar=tuple(abar), epsbar=data["epsbar"], omegabar=data["omegabar"])
-    except (ParameterError, TypeError) as exc:
-        raise ConfigError(f"Gains file {str(path)!r}: {exc}") from None
 
 
 #: Names of the normalised gains, in the order of a gain vector (maps, sweeps, tuning).

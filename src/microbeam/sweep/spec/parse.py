@@ -13,7 +13,8 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from microbeam.control.gains import DEFAULT_GAINS, load_gains_file
+from microbeam.control.gains import DEFAULT_GAINS
+from microbeam.control.gains_file import load_gains_file
 from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import DEFAULT_OPTIONS, SolverOptions
 from microbeam.model.params import PARAMETER_NAMES, TABLE1, Device
@@ -341,7 +342,7 @@ def _engine(so: dict[str, Any]) -> tuple[str, float | None, str]:
 
 def _gains_file(raw: Any, base_dir: Path | None) -> dict[str, float]:
     """The gains of ``[gains] file`` (a JSON file of normalised gains, as ``microbeam tune --gains-out``
-    writes: :func:`~microbeam.control.gains.load_gains_file`), by gain name; a relative path is read
+    writes: :func:`~microbeam.control.gains_file.load_gains_file`), by gain name; a relative path is read
     from ``base_dir`` (the spec's directory). Keys of ``[gains]`` beside it override its values."""
     if not isinstance(raw, str) or not raw:
         fail(f'gains.file = {raw!r} must be the path of a JSON gains file, e.g. file = "gains.json".')
