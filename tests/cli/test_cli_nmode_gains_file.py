@@ -148,7 +148,6 @@ def test_a_sweep_refuses_an_nmode_gains_file(tmp_path, nmode_file):
         load_gains_file(nmode_file)
 
 
-@pytest.mark.slow
 def test_tune_writes_an_nmode_file_that_design_reads(run, run_json, tmp_path):
     path = tmp_path / "tuned.json"
     code, _, err = run("tune", "--uncertainty", "length=-0.02:0.02", "--modes", "2", "--design-modes", "2",
