@@ -130,6 +130,7 @@ def test_nmode_file_errors_are_one_line(cli_error, nmode_file, argv, fragment):
     ({"sigmabar": [1.0, 2.0]}, "'sigmabar' = [1.0, 2.0] must be a number"),
     ({"design_modes": 1}, "'design_modes' = 1 must be an integer from 2 to 40"),
     ({"omegabar": None}, "lacks omegabar"),
+    ({"family": None, "design_modes": None}, "without 'family': 'nmode' and 'design_modes': K"),
 ])
 def test_bad_nmode_files_are_refused_before_work(tmp_path, change, fragment):
     record = {**nmode_gains_record(GAINS, 2), **change}

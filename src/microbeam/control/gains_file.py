@@ -156,6 +156,11 @@ def paper_gains_from_json(path, data: Any) -> Gains:
     if isinstance(data, dict) and isinstance(data.get("gains"), dict):
         data = data["gains"]
     keys = {"abar", "epsbar", "omegabar"}
+    if isinstance(data, dict) and not keys <= set(data) and "kappabar" in data:
+        raise ConfigError(
+            f"Gains file {str(path)!r} holds N-mode gains (kappabar, ...) without 'family': 'nmode' and "
+            f"'design_modes': K; add them (as `microbeam tune --design-modes K --gains-out` writes)."
+        )
     if not isinstance(data, dict) or not keys <= set(data):
         raise ConfigError(
             f"Gains file {str(path)!r} must hold {{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}} "
