@@ -162,3 +162,15 @@ def test_tune_writes_an_nmode_file_that_design_reads(run, run_json, tmp_path):
     ctrl = design_nmode_controlled_lagrangian(HubBeamModel.from_device(TABLE1, n_modes=2), g.gains)
     got = np.array([complex(v["real"], v["imag"]) for v in d["closed_loop_eigenvalues"]])
     np.testing.assert_allclose(_sorted(got), _sorted(linearize(ctrl.model, ctrl).eigenvalues), rtol=1e-12)
+
+
+def test_montecarlo_samples_the_nmode_loop(run_json, nmode_file):
+    from microbeam.robustness import monte_carlo, parse_param_spec
+
+    d = run_json("montecarlo", "--param", "length=uniform:-0.05:0.05", "--samples", "12", "--modes", "2",
+                 "--gains-file", nmode_file)
+    _, ctrl = _library()
+    lib = monte_carlo(ctrl.model, ctrl, parse_param_spec(["length=uniform:-0.05:0.05"]), 12, 0,
+                      n_modes=2).to_dict()
+    assert d["gains"] == GAINS.to_dict() and d["n_stable"] == lib["n_stable"]
+    assert d["worst"]["max_real_rad_s"] == pytest.approx(lib["worst"]["max_real_rad_s"], rel=1e-12)
