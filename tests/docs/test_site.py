@@ -86,8 +86,8 @@ def test_link_checker_finds_broken_links(tmp_path):
 
 
 def test_tutorials_are_executed_notebooks():
-    pages = sorted((DOCS / "tutorials").glob("0*.md"))
-    assert [p.stem[:2] for p in pages] == ["01", "02", "03", "04", "05", "06", "07", "08", "09"]
+    pages = sorted((DOCS / "tutorials").glob("[01]*.md"))
+    assert [p.stem[:2] for p in pages] == ["01", "02", "03", "04", "05", "06", "07", "08", "09", "10", "11"]
     for p in pages:
         head = p.read_text().split("---")[1]
         assert "file_format: mystnb" in head and "name: python3" in head, p
