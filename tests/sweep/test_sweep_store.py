@@ -226,6 +226,25 @@ def test_a_store_being_written_is_locked(tmp_path, spec) -> None:
     assert rep.complete
 
 
+def test_a_root_rebuild_waits_for_the_writer_lock(spec, tmp_path):
+    """A resume that must rebuild the root zarr.json is refused while another writer holds the store,
+    and leaves the store as it was (the rebuild runs under the lock)."""
+    path = tmp_path / "r.zarr"
+    runner.run_sweep(spec, path, progress=False)
+    (path / "zarr.json").unlink()
+    before = sorted(p.name for p in path.iterdir())
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another writer holds the store
+        with pytest.raises(ConfigError, match="being written by another sweep process"):
+            runner.run_sweep(spec, path, resume=True, progress=False)
+        assert sorted(p.name for p in path.iterdir()) == before and not (path / "zarr.json").exists()
+    finally:
+        os.close(fd)
+    rep = runner.run_sweep(spec, path, resume=True, progress=False)
+    assert rep.complete and (path / "zarr.json").is_file()
+
+
 @pytest.mark.parametrize(
     ("kwargs", "fragment"),
     [

@@ -40,7 +40,6 @@ system (atomic rename, fsync and flock honoured).
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 import shutil
@@ -75,7 +74,7 @@ from microbeam.sweep.store_layout import (
     read_store_attrs,
     spec_diff,
 )
-from microbeam.sweep.store_locks import make_locked_creation_dir
+from microbeam.sweep.store_locks import make_locked_creation_dir, writer_lock
 
 __all__ = ["STORE_FORMAT", "SweepStore", "open_store"]
 
@@ -325,17 +324,10 @@ class SweepStore:
         ConfigError
             If another process holds it.
         """
-        fd, self._lock_fd = self._lock_fd, None  # held since creation (see create)
+        fd, self._lock_fd = self._lock_fd, None  # held since creation or a root rebuild (open_store)
         if fd is None:
-            fd = os.open(self.path, os.O_RDONLY)
+            fd = writer_lock(self.path)
         try:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                raise ConfigError(
-                    f"store {str(self.path)!r} is being written by another sweep process; wait for it "
-                    f"to finish (or stop it) before resuming, or choose a new --store path."
-                ) from None
             self._remove_partials()
             yield
         finally:
@@ -369,7 +361,7 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool,
         ``path`` a new one is created).
     hold_lock : bool, optional
         A new store keeps its creation lock for its next :meth:`SweepStore.lock`
-        (:meth:`SweepStore.create`).
+        (:meth:`SweepStore.create`), as does a resumed store whose root it rebuilt (under that lock).
 
     Returns
     -------
@@ -391,10 +383,18 @@ def open_store(path: str | os.PathLike, spec: SweepSpec, *, resume: bool,
                 f"store {str(p)!r} already exists; pass --resume to continue the sweep stored there, "
                 f"or choose a new --store path."
             )
-        rebuilt = []
+        rebuilt, fd = [], None
         if p.is_dir() and not (p / "zarr.json").exists() and looks_like_store(p):
-            rebuilt = [rebuild_root(p, spec)]
-        st = SweepStore.open(p, spec)
-        st._rebuilt = rebuilt
+            fd = writer_lock(p)  # the rebuild writes the store: never beside another writer
+        try:
+            rebuilt = [] if fd is None else [rebuild_root(p, spec)]
+            st = SweepStore.open(p, spec)
+        except BaseException:
+            if fd is not None:
+                os.close(fd)
+            raise
+        st._rebuilt, st._lock_fd = rebuilt, (fd if hold_lock else None)  # kept for SweepStore.lock
+        if fd is not None and not hold_lock:
+            os.close(fd)
         return st, False
     return SweepStore.create(p, spec, hold_lock=hold_lock), True

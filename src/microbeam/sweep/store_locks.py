@@ -26,10 +26,11 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from microbeam.errors import ConfigError
 from microbeam.io import fsync_path
 from microbeam.sweep.store_integrity import Repair
 
-__all__ = ["make_locked_creation_dir", "parent_lock", "remove_creation_leftovers"]
+__all__ = ["make_locked_creation_dir", "parent_lock", "remove_creation_leftovers", "writer_lock"]
 
 
 @contextlib.contextmanager
@@ -126,3 +127,33 @@ def _remove_unlocked(dirs: list[Path]) -> list[Repair]:
             os.close(fd)
         out.append(Repair(None, "remove-leftover", f"{str(d)!r} was left by a killed store creation"))
     return out
+
+
+def writer_lock(path: str | os.PathLike) -> int:
+    """Take the exclusive ``flock`` of a store directory without waiting; return its descriptor.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The store directory.
+
+    Returns
+    -------
+    int
+        The open descriptor holding the lock (closing it releases the lock).
+
+    Raises
+    ------
+    ConfigError
+        If another process holds it.
+    """
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise ConfigError(
+            f"store {str(path)!r} is being written by another sweep process; wait for it "
+            f"to finish (or stop it) before resuming, or choose a new --store path."
+        ) from None
+    return fd
