@@ -221,7 +221,7 @@ def evaluate_distributed(spec: SweepSpec, chunks: list[int], client: Any) -> Ite
         return client.submit(worker_task, spec, i, key=f"{prefix}-chunk-{i}", pure=False)
 
     first = [submit(i) for _, i in zip(range(window), todo, strict=False)]
-    pool = as_completed(first)
+    pool = as_completed(first, loop=client.loop)  # the client is not the process's default (dask_client)
     for fut in pool:
         result = fut.result()
         fut.release()
