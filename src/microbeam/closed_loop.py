@@ -123,7 +123,7 @@ class ClosedLoop:
     law : FeedbackLaw
         The feedback in the plant's SI coordinates.
     system : PolySystem
-        ``v' = Minv (b tau - K q - C(q,q,q))`` with ``tau = kq.(q - qref) + kv.v + kc (cm.q)^3
+        ``v' = Minv (b tau - K q - D v - C(q,q,q))`` with ``tau = kq.(q - qref) + kv.v + kc (cm.q)^3
         + tau0``, in the units of :attr:`scales` (batched like the plant and the law). A general
         cubic feedback ``law.kcubic`` is carried in the hub row of ``C`` (``C[theta] = -kcubic``,
         exact because ``b = e_theta``), so the engines' own torque output omits it; the SI
@@ -198,7 +198,9 @@ def loop_arrays(model: HubBeamModel, law: FeedbackLaw, s: Any, w1: Any, e0: Any,
     Returns
     -------
     dict
-        ``Minv, K, C, b, kq, kv, qref, cm, kc, tau0`` in those units.
+        ``Minv, K, C, b, D, kq, kv, qref, cm, kc, tau0`` in those units; ``D`` (the modal damping
+        ``-D v`` on the flexible rows, :attr:`~microbeam.model.assembly.HubBeamModel.damping`) is None
+        for an undamped plant.
     """
     s, w1, e0, tq = (real_array(x) for x in (s, w1, e0, tq))
     N = model.n_modes
@@ -218,8 +220,13 @@ def loop_arrays(model: HubBeamModel, law: FeedbackLaw, s: Any, w1: Any, e0: Any,
         c_nd = np.array(np.broadcast_to(c_nd, (*np.broadcast_shapes(c_nd.shape[:-4], kc3.shape[:-3]),
                                                *c_nd.shape[-4:])))
         c_nd[..., -1, :, :, :] -= kc3
+    d_nd = None
+    if model.damped:  # D~ = S D S omega_1 / E0 (force / velocity units); undamped: no field at all
+        batch = np.broadcast_shapes(m_nd.shape[:-2], model.damping.shape[:-2], (w1 / e0).shape)
+        d_nd = np.zeros((*batch, *m_nd.shape[-2:]), dtype=np.result_type(m_nd, model.damping))
+        d_nd[..., :N, :N] = sf[..., :, None] * model.damping * sf[..., None, :] * (w1 / e0)[..., None, None]
     return {
-        "Minv": inverse(m_nd), "K": k_nd, "C": c_nd, "b": b,
+        "Minv": inverse(m_nd), "K": k_nd, "C": c_nd, "b": b, "D": d_nd,
         "kq": law.kq * s / tq[..., None], "kv": law.kv * s * (w1 / tq)[..., None],
         "qref": law.q_ref / s, "cm": law.cm * s, "kc": law.kc / tq, "tau0": law.tau0 / tq,
     }

@@ -167,7 +167,10 @@ def simulate(
         ``qdot_theta``, ``tau`` [N m], ``energy`` (the controller's Lyapunov
         function, E-hat of eq. 17 for the CL) [J], ``energy_rate`` [W] (exact
         chain rule along the computed states), ``tip_deflection`` [m]; for the
-        CL also ``energy_rate_predicted`` = ``-omega (W-hat^T qdot)^2`` (eq. 16).
+        CL also ``energy_rate_predicted`` = ``-omega (W-hat^T qdot)^2`` (eq. 16); on a damped
+        plant (``device.damping_ratio > 0``) also ``damping_power`` = ``-qdot_f.D qdot_f`` [W]
+        (the rate of the physical energy T + U taken by the structural damping), and the predicted
+        rate gains the damping's share ``dE/dqdot . M(0)^-1 (-D qdot_f)``.
         Attributes record the plant, controller (normalised and SI gains),
         solver, tolerances, status, message and package version; ``t_final_s`` is
         the last saved sample, ``t_stop_s`` the time the integrator stopped. A
@@ -252,6 +255,17 @@ def simulate_arrays(
     if hasattr(controller, "energy_rate"):
         data["energy_rate_predicted"] = ("time", controller.energy_rate(qdc),
                                          {"units": "W", "long_name": "-omega (W-hat^T qdot)^2, eq. (16)"})
+    if model.damped:  # structural damping: the power it takes, and its share of the predicted rate
+        fd = np.zeros_like(qd)
+        fd[:, :-1] = -np.einsum("...rs,...s->...r", model.damping, qd[:, :-1])
+        data["damping_power"] = ("time", np.einsum("...i,...i->...", qd, fd),
+                                 {"units": "W", "long_name": "structural damping power -qdot_f.D qdot_f"})
+        if "energy_rate_predicted" in data:
+            extra = np.einsum("...i,...i->...", gv, np.linalg.solve(model.mass_matrix, fd.T).T @ pm.T)
+            rate_p = data["energy_rate_predicted"]
+            data["energy_rate_predicted"] = ("time", rate_p[1] + extra,
+                                             {"units": "W", "long_name": "-omega (W-hat^T qdot)^2 (eq. 16) "
+                                              "+ dE/dqdot . M0^-1 (-D qdot_f)"})
     desc = controller.describe()
     attrs = {
         "title": "microbeam closed-loop simulation",

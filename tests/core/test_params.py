@@ -128,7 +128,7 @@ def test_perturbed_bad_delta(bad):
 
 @pytest.mark.parametrize("name", PARAMETER_NAMES)
 def test_perturbed_scales_one_parameter(name):
-    base = TABLE1.replace(length_scale=1e-6, l0=1e-6, l1=2e-6, l2=3e-6)
+    base = TABLE1.replace(length_scale=1e-6, l0=1e-6, l1=2e-6, l2=3e-6, damping_ratio=1e-3)
     p = base.perturbed(name, -0.07)
     assert getattr(p, name) == pytest.approx(getattr(base, name) * 0.93, rel=1e-15)
     others = {k: v for k, v in p.to_dict().items() if k != name}

@@ -192,7 +192,7 @@ def kernel_form(systems: PolySystem, kernel: str = "auto") -> np.integer:
     systems : PolySystem
         The lanes.
     kernel : str
-        ``"auto"`` (the fastest that applies: ``"two"`` for one mode, ``"lanes"`` for
+        ``"auto"`` (the fastest that applies: ``"two"`` for one undamped mode, ``"lanes"`` for
         constant mass, else ``"any"``) or one of the forms.
 
     Returns
@@ -203,7 +203,7 @@ def kernel_form(systems: PolySystem, kernel: str = "auto") -> np.integer:
     if kernel == "auto":
         if not systems.constant_mass:
             return KINDS["any"]
-        return KINDS["two"] if systems.n == 2 else KINDS["lanes"]
+        return KINDS["two"] if systems.n == 2 and systems.D is None else KINDS["lanes"]
     if kernel not in KINDS:  # a name
         raise ParameterError(f"kernel = {kernel!r} is unknown; pass 'auto' or one of {', '.join(KINDS)}.")
     if kernel != "any" and not systems.constant_mass:
@@ -212,6 +212,9 @@ def kernel_form(systems: PolySystem, kernel: str = "auto") -> np.integer:
         )
     if kernel == "two" and systems.n != 2:
         raise ParameterError(f"kernel = 'two' needs n = 2 coordinates (one mode), not n = {systems.n}.")
+    if kernel == "two" and systems.D is not None:
+        raise ParameterError("kernel = 'two' is the undamped one-mode form; pass 'lanes' or 'auto' for a "
+                             "system with a damping matrix D.")
     return KINDS[kernel]
 
 

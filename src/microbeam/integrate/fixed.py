@@ -71,9 +71,10 @@ def fixed_task(v, A, Cn, lo, hi, H, NS, y0, band, bound, P2, O):  # pragma: no c
     L = hi - lo
     m = y0.shape[1]
     n = m // 2
-    nzk = np.flatnonzero(np.ones(n * n, dtype=np.bool_))
+    nk = P2[2].shape[1]  # n*n, or 2*n*n with the damping
+    nzk = np.flatnonzero(np.ones(nk, dtype=np.bool_))
     Mi = np.empty((n * n, L))
-    Kl = np.empty((n * n, L))
+    Kl = np.empty((nk, L))
     lin = np.empty((6 * n + 2, L))
     nnz = P2[4].shape[1]
     cshared = P2[4].shape[0] == 1

@@ -7,7 +7,8 @@ allocate nothing (scratch comes in ``w``). A system is packed by
 :func:`~microbeam.integrate.system_pack.pack_rows` into ``P = (ints, Minv, K, lin, cmat, monos,
 pairs, inert, prof)`` (:class:`~microbeam.integrate.system_pack.KernelSystem`):
 
-* ``ints`` = ``(n, nmono, npair, mass, profile_kind)``; ``Minv``, ``K`` flattened ``(n*n,)``;
+* ``ints`` = ``(n, nmono, npair, mass, profile_kind)``; ``Minv``, ``K`` flattened ``(n*n,)``
+  (a damped system's ``K`` is ``[K, D]``, ``(2*n*n,)``: the force ``-K q - D v``);
 * ``lin`` = ``[b, kq, kv, qref, cm, tip]`` (``6n``) then ``kc, tau0``;
 * the cubic force over its distinct monomials: ``cubic_r = sum_k cmat[k n + r] * (q_s q_t) * q_u``
   over the monomials ``monos[k] = (pair, u)`` with ``pairs[pair] = (s, t)``, ``s <= t <= u``
@@ -19,7 +20,7 @@ pairs, inert, prof)`` (:class:`~microbeam.integrate.system_pack.KernelSystem`):
 * ``inert`` = ``[M0, mb, J0, Kc, Ct, Et, Z, alpha, beta]`` flattened (N = n - 1 modes) and
   ``prof`` the parameters of a prescribed hub motion (:func:`hub_motion`).
 
-Constant mass (``mass == 0``, no profile): ``v' = Minv (b tau - K q - cubic(q))``, the cubic
+Constant mass (``mass == 0``, no profile): ``v' = Minv (b tau - K q - D v - cubic(q))``, the cubic
 over its monomials (the same to the bit as the dense loop over ``C`` for a tensor with one
 permutation per monomial, e.g. one mode). For one mode
 (``n = 2``) :func:`rhs_two_point` is the same arithmetic unrolled, with the state in
@@ -106,7 +107,9 @@ def torque_lin(y, n, lin):  # pragma: no cover - compiled
 
 @register_jitable(inline="always")
 def _forces(y, tau, P, w, o_f, o_p):  # pragma: no cover - compiled
-    """``f = b tau - K q - cubic(q)`` into ``w[o_f:o_f+n]`` (pair products in ``w[o_p:]``)."""
+    """``f = b tau - K q - D v - cubic(q)`` into ``w[o_f:o_f+n]`` (pair products in ``w[o_p:]``).
+
+    ``K`` is ``[K, D]`` (``2 n n``) for a damped system, ``K`` alone (``n n``) otherwise."""
     ints, K, lin, cmat, monos, pairs = P[0], P[2], P[3], P[4], P[5], P[6]
     n = ints[0]
     for k in range(ints[2]):
@@ -115,6 +118,9 @@ def _forces(y, tau, P, w, o_f, o_p):  # pragma: no cover - compiled
         f = lin[j] * tau
         for k in range(n):
             f -= K[j * n + k] * y[k]
+        if K.shape[0] > n * n:
+            for k in range(n):
+                f -= K[n * n + j * n + k] * y[n + k]
         w[o_f + j] = f
     for k in range(ints[1]):
         a = w[o_p + monos[2 * k]]
@@ -314,7 +320,7 @@ def rhs_two_point(q0, q1, v0, v1, m00, m01, m10, m11, k00, k01, k10, k11, b0, b1
 
 @register_jitable
 def rhs_two(y, out, P):  # pragma: no cover - compiled
-    """:func:`rhs_two_point` on a packed one-mode system (``y``, ``out`` of length 4); returns tau."""
+    """:func:`rhs_two_point` on a packed undamped one-mode system (``y``, ``out``: length 4); returns tau."""
     Mi, K, lin, c = P[1], P[2], P[3], P[4]
     a0, a1, tau = rhs_two_point(y[0], y[1], y[2], y[3], Mi[0], Mi[1], Mi[2], Mi[3], K[0], K[1], K[2], K[3],
                                 lin[0], lin[1], lin[2], lin[3], lin[4], lin[5], lin[6], lin[7], lin[8],

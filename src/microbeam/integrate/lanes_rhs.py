@@ -6,7 +6,7 @@ Three forms, chosen once per call of the batched engine (:data:`KINDS`):
   arrays, each vectorised over the lanes; the cubic matrix
   (:func:`~microbeam.integrate.system_pack.cubic_monomials`) is stored once when every lane
   shares it, else its entries nonzero in some lane per lane;
-* ``"two"`` -- constant mass, ``n = 2`` (one mode, the paper's closed loop): one pass over
+* ``"two"`` -- constant mass, undamped, ``n = 2`` (one mode, the paper's closed loop): one pass over
   the lanes with the unrolled :func:`~microbeam.integrate.kernel_rhs.rhs_two_point` (the
   scalar engine's one-mode form), the lane parameters in one lane-innermost array;
 * ``"any"`` -- every other system (configuration-dependent mass matrix, prescribed hub
@@ -59,7 +59,8 @@ def rhs_lanes_const(Y, OUT, LD, TAU, F, PR, W):  # pragma: no cover - compiled
     """Constant-mass right-hand side of ``L`` lanes (``Y``, ``OUT`` (2n, L)); torques into ``TAU``.
 
     ``LD = (Mi (n*n, L), Kl (nnzK, L), nzk, lin (6n+2, L), cv, shared, monos, pairs, nzc)``: the
-    stiffness entries ``nzk`` (``j*n + k``) nonzero in some lane, the cubic matrix ``cv``
+    stiffness entries ``nzk`` (``j*n + k``; ``n*n + j*n + k`` for the damping ``D[j, k]`` of a damped
+    system) nonzero in some lane, the cubic matrix ``cv``
     ``(1, nmono*n)`` when ``shared`` (stored once) else its entries ``nzc`` nonzero in some
     lane, ``(len(nzc), L)``; ``F`` (n, L), ``PR`` (npair, L) and ``W`` (L,) are scratch.
     """
@@ -87,9 +88,9 @@ def rhs_lanes_const(Y, OUT, LD, TAU, F, PR, W):  # pragma: no cover - compiled
     for j in range(n):
         for l in range(L):
             F[j, l] = lin[j, l] * TAU[l]
-    for p in range(nzk.shape[0]):  # stiffness entries nonzero in some lane, ascending (j*n + k)
-        j = nzk[p] // n
-        k = nzk[p] % n
+    for p in range(nzk.shape[0]):  # [K, D] entries nonzero in some lane, ascending (j*n + k, then D)
+        j = (nzk[p] // n) % n
+        k = nzk[p] % n + n * (nzk[p] // (n * n))  # a damping entry multiplies the velocity
         for l in range(L):
             F[j, l] -= Kl[p, l] * Y[k, l]
     if shared:  # per row, the monomials in ascending order (those of the scalar form)

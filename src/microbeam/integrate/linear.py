@@ -15,7 +15,8 @@ def state_matrix(system: Any) -> np.ndarray:
     """Jacobian of the vector field at the set point ``q = qref, v = 0`` (single or batched).
 
     The linear part of the cubic feedback about a nonzero set point is kept
-    (``kq + 3 kc (cm.qref)^2 cm``), as is the tangent stiffness of the cubic tensor.
+    (``kq + 3 kc (cm.qref)^2 cm``), as is the tangent stiffness of the cubic tensor; a damping
+    matrix ``D`` (when the system has one) enters the velocity block as ``-Minv D``.
 
     Parameters
     ----------
@@ -57,4 +58,7 @@ def state_matrix(system: Any) -> np.ndarray:
     a[..., :n, n:] = np.eye(n)
     a[..., n:, :n] = Minv @ (b[..., :, None] * kq_eff[..., None, :] - K - dcubic)
     a[..., n:, n:] = Minv @ (b[..., :, None] * kv[..., None, :])
+    d = getattr(system, "D", None)
+    if d is not None:  # the damping force -D v
+        a[..., n:, n:] = a[..., n:, n:] - Minv @ np.asarray(d)
     return a

@@ -5,7 +5,7 @@ first, the hub angle last), velocities ``v`` and state ``y = [q, v]`` of size ``
 nondimensional time ``s``::
 
     q' = v
-    v' = Minv @ (b * tau - K @ q - cubic(q))
+    v' = Minv @ (b * tau - K @ q - D @ v - cubic(q))      (D: the optional damping, else 0)
     cubic(q)_r = sum_{s,t,u} C[r, s, t, u] q_s q_t q_u
     tau = kq @ (q - qref) + kv @ v + kc * (cm @ q)**3 + tau0
 
@@ -64,7 +64,7 @@ def torque_np(Y: ArrayLike, params: tuple) -> np.ndarray | float:
     return float(tau) if Y.ndim == 1 else tau
 
 
-def rhs_np(y: ArrayLike, params: tuple) -> np.ndarray:
+def rhs_np(y: ArrayLike, params: tuple, D: ArrayLike | None = None) -> np.ndarray:
     """Right-hand side ``y' = f(y)`` of one state in pure numpy (a reference of the compiled forms).
 
     Parameters
@@ -73,6 +73,8 @@ def rhs_np(y: ArrayLike, params: tuple) -> np.ndarray:
         State ``[q, v]``.
     params : tuple
         ``(Minv, K, C, b, kq, kv, qref, cm, kc, tau0)`` of one system.
+    D : array_like, shape (n, n), optional
+        Damping matrix (the force ``-D v``); None: undamped.
 
     Returns
     -------
@@ -84,7 +86,10 @@ def rhs_np(y: ArrayLike, params: tuple) -> np.ndarray:
     n = b.shape[0]
     q, v = y[:n], y[n:]
     cubic = np.einsum("rstu,s,t,u->r", C, q, q, q)
-    return np.concatenate([v, Minv @ (b * torque_np(y, params) - K @ q - cubic)])
+    f = b * torque_np(y, params) - K @ q - cubic
+    if D is not None:
+        f = f - np.asarray(D) @ v
+    return np.concatenate([v, Minv @ f])
 
 
 def rhs_full_np(t: float, y: ArrayLike, system) -> tuple[np.ndarray, float]:
@@ -94,7 +99,7 @@ def rhs_full_np(t: float, y: ArrayLike, system) -> tuple[np.ndarray, float]:
     right-hand side of the scipy methods for such systems, written from the equations with
     ``einsum`` (``N = n - 1`` modes, ``qf = q[:N]``, ``qfd = v[:N]``, ``thd = v[N]``)::
 
-        f    = b tau - K q - C(q, q, q)              (tau: the feedback law; 0 under a profile)
+        f    = b tau - K q - D v - C(q, q, q)        (tau: the feedback law; 0 under a profile)
         Y    = Ct(qf, qf, .) - 0.5 Ct(., qf, qf)
         Mff  = M0 + beta Et[v, r, t, s] qf_r qf_s,   Mtf = mb + beta Y
         Mtt  = J0 + alpha qf.M0.qf + beta (-qf.Kc.qf + Z(qf, qf, qf, qf))
@@ -134,6 +139,8 @@ def rhs_full_np(t: float, y: ArrayLike, system) -> tuple[np.ndarray, float]:
         tau = torque_np(y, system.params())
     q, v = y[:n], y[n:]
     f = system.b * tau - system.K @ q - np.einsum("rstu,s,t,u->r", system.C, q, q, q)
+    if system.D is not None:
+        f = f - system.D @ v
     qf, qfd, thd = q[:N], v[:N], v[N]
     if system.M0 is None:
         return np.concatenate([v, system.Minv @ f]), tau

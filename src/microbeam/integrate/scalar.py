@@ -162,12 +162,12 @@ def variant(system: PolySystem) -> np.integer:
     Returns
     -------
     numpy.integer
-        :data:`~microbeam.integrate.kernel_rhs.VARIANTS` ``"two"`` (constant mass, one mode),
+        :data:`~microbeam.integrate.kernel_rhs.VARIANTS` ``"two"`` (constant mass, one mode, undamped),
         ``"lanes"`` (constant mass) or ``"any"``.
     """
     if not system.constant_mass:
         return VARIANTS["any"]
-    return VARIANTS["two"] if system.n == 2 else VARIANTS["lanes"]
+    return VARIANTS["two"] if system.n == 2 and system.D is None else VARIANTS["lanes"]
 
 
 def state_derivatives(system: PolySystem, t: ArrayLike, Y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:

@@ -4,8 +4,9 @@
 for one closed loop or ``B`` of them along a leading batch axis: the scalar and GPU engines
 take one, the lane-batched engine a batch, the linearisation (:meth:`PolySystem.state_matrix`) both.
 
-Field shapes, for ``n`` coordinates: ``Minv``, ``K`` ``(n, n)``; ``C`` ``(n, n, n, n)``;
-``b``, ``kq``, ``kv``, ``qref``, ``cm``, ``tip`` ``(n,)``; ``kc``, ``tau0`` scalars. The optional
+Field shapes, for ``n`` coordinates: ``Minv``, ``K`` and the optional damping ``D`` ``(n, n)``;
+``C`` ``(n, n, n, n)``; ``b``, ``kq``, ``kv``, ``qref``, ``cm``, ``tip`` ``(n,)``; ``kc``, ``tau0`` scalars.
+The optional
 fields of a configuration-dependent mass matrix (``N = n - 1`` modes): ``M0``, ``Kc`` ``(N, N)``,
 ``mb`` ``(N,)``, ``J0`` scalar, ``Ct`` ``(N, N, N)``, ``Et``, ``Z`` ``(N, N, N, N)`` and the switches
 ``alpha``, ``beta`` in {0, 1} (equations in :func:`~microbeam.integrate.rhs.rhs_full_np`); an
@@ -76,6 +77,9 @@ class PolySystem:
         Cubic feedback gain and torque offset.
     tip : array_like, shape (n,) or (B, n), optional
         Tip-deflection row (tip deflection ``= tip @ q``); default zeros.
+    D : array_like, shape (n, n) or (B, n, n), optional
+        Linear damping matrix: the force ``-D v`` joins ``-K q`` (structural damping of the beam
+        modes, :attr:`~microbeam.model.assembly.HubBeamModel.damping`); default None, undamped.
     M0, mb, J0, Kc, Ct, Et, Z : array_like, optional
         Configuration-dependent mass matrix and inertial tensors (module docstring); default
         None, the constant mass ``Minv^-1``. ``M0``, ``mb``, ``J0`` come together; the
@@ -105,6 +109,7 @@ class PolySystem:
     kc: Any
     tau0: Any
     tip: Any = None
+    D: Any = None
     M0: Any = None
     mb: Any = None
     J0: Any = None
@@ -131,7 +136,9 @@ class PolySystem:
         alpha, beta = check_switches(self.alpha, self.beta, self.profile)
         object.__setattr__(self, "alpha", alpha)
         object.__setattr__(self, "beta", beta)
-        names = _NAMES + inertia_defaults(raw, n, bool(self.alpha or self.beta), self.profile is not None)
+        damped = ("D",) if raw["D"] is not None else ()
+        variable = bool(self.alpha or self.beta)
+        names = _NAMES + damped + inertia_defaults(raw, n, variable, self.profile is not None)
         arrays: dict[str, np.ndarray] = {}
         batched = False
         for name in names:
@@ -241,7 +248,7 @@ class PolySystem:
                           **self._switches(None if self.profile is None else self.profile.lane(i)))
 
     def _field_names(self) -> tuple[str, ...]:
-        return BASE_NAMES + INERT_NAMES if self.M0 is not None else _NAMES
+        return _NAMES + (("D",) if self.D is not None else ()) + (INERT_NAMES if self.M0 is not None else ())
 
     def _switches(self, profile: HubProfile | None) -> dict[str, Any]:
         return {"alpha": self.alpha, "beta": self.beta, "profile": profile}
@@ -315,11 +322,11 @@ class PolySystem:
         for s in systems:
             s._require_single("stack()")
         first = systems[0]
-        kinds = {(s.M0 is None, s.alpha, s.beta, s.profile and s.profile.kind) for s in systems}
+        kinds = {(s.M0 is None, s.alpha, s.beta, s.profile and s.profile.kind, s.D is None) for s in systems}
         if len(kinds) != 1:
             raise ParameterError(
-                "the systems differ in their mass model or hub profile; stack only systems with the "
-                "same alpha, beta and profile kind (with or without M0)."
+                "the systems differ in their mass model, damping or hub profile; stack only systems with "
+                "the same alpha, beta and profile kind (with or without M0, with or without D)."
             )
         fields_ = {name: np.stack([np.asarray(getattr(s, name)) for s in systems])
                    for name in first._field_names()}
@@ -369,7 +376,7 @@ class PolySystem:
             ``y'`` (derivative with respect to nondimensional time).
         """
         if self.constant_mass:
-            return rhs_np(y, self.params())
+            return rhs_np(y, self.params(), self.D)
         return rhs_full_np(t, y, self)[0]
 
     def torque_np(self, Y: ArrayLike) -> np.ndarray | float:

@@ -52,7 +52,8 @@ class KernelSystem(NamedTuple):
     ints : numpy.ndarray
         ``(n, nmono, npair, mass, profile_kind)`` (int64).
     Minv, K : numpy.ndarray
-        Inverse mass and stiffness matrices, flattened ``(n*n,)``.
+        Inverse mass and stiffness matrices, flattened ``(n*n,)``; a damped system's ``K`` is
+        ``[K, D]`` flattened ``(2*n*n,)`` (the force ``-K q - D v``).
     lin : numpy.ndarray
         ``[b, kq, kv, qref, cm, tip]`` then ``kc, tau0`` (``6n + 2``).
     cmat, monos, pairs : numpy.ndarray
@@ -88,7 +89,7 @@ def lane_shapes(n: int) -> dict[str, tuple[int, ...]]:
         Field name -> shape.
     """
     mat, vec, N = (n, n), (n,), n - 1
-    return {"Minv": mat, "K": mat, "C": (n, n, n, n), "b": vec, "kq": vec, "kv": vec, "qref": vec,
+    return {"Minv": mat, "K": mat, "D": mat, "C": (n, n, n, n), "b": vec, "kq": vec, "kv": vec, "qref": vec,
             "cm": vec, "kc": (), "tau0": (), "tip": vec, "M0": (N, N), "mb": (N,), "J0": (),
             "Kc": (N, N), "Ct": (N, N, N), "Et": (N, N, N, N), "Z": (N, N, N, N)}
 
@@ -107,6 +108,7 @@ def field_hint(name: str, n: int) -> str:
     return {
         "Minv": f"the (n, n) = ({n}, {n}) inverse mass matrix",
         "K": f"the (n, n) = ({n}, {n}) stiffness matrix",
+        "D": f"the (n, n) = ({n}, {n}) damping matrix (or None: undamped)",
         "C": f"the (n, n, n, n) cubic stiffness tensor with n = {n}",
     }.get(name, "a float" if shape == () else f"an array of shape {shape} (n = {n} coordinates)")
 
@@ -359,6 +361,11 @@ def pack_rows(system: Any) -> tuple:
     prof = np.zeros((1, 2)) if system.profile is None else _rows(system.profile.params, 1)
     ints = np.array([n, monos.shape[0], pairs.shape[0], int(system.variable_mass),
                      0 if system.profile is None else system.profile.code], dtype=np.int64)
-    return (ints, _rows(system.Minv, 2), _rows(system.K, 2), np.ascontiguousarray(lin), cmat,
+    kd = _rows(system.K, 2)
+    if system.D is not None:  # the damping rides with the stiffness: [K, D] per row
+        dr = _rows(system.D, 2)
+        bk = max(kd.shape[0], dr.shape[0])
+        kd = np.concatenate([np.broadcast_to(kd, (bk, n * n)), np.broadcast_to(dr, (bk, n * n))], axis=1)
+    return (ints, _rows(system.Minv, 2), kd, np.ascontiguousarray(lin), cmat,
             np.ascontiguousarray(monos.reshape(-1)), np.ascontiguousarray(pairs.reshape(-1)),
             np.ascontiguousarray(inert), prof)

@@ -10,10 +10,11 @@ and the potential energy of eq. (1) (or another theory, :mod:`microbeam.model.th
 gives ``U = 1/2 q_f^T K q_f + sum Q_rstu q_r q_s q_t q_u`` with a symmetric
 4-index tensor Q. The equations of motion are
 
-    M q'' + [K q_f + 4 Q(q_f, q_f, q_f); 0] = [0; tau],
+    M q'' + [K q_f + 4 Q(q_f, q_f, q_f) + D q_f'; 0] = [0; tau],
 
 which for N = 1 is eq. (4) with ``K1 = K_11`` and ``K2 = -4 Q_1111`` (the stretching
 energy is positive, so the force hardens and K2 < 0 in eq. (4)'s ``K1 q_f - K2 q_f^3``).
+``D`` is the modal structural damping (:attr:`HubBeamModel.damping`; zero for the paper's model).
 """
 
 from __future__ import annotations
@@ -227,6 +228,28 @@ class HubBeamModel(Batched):
             )
 
     @cached_property
+    def damping(self) -> np.ndarray:
+        """``(..., N, N)`` modal damping matrix D [N s/m]: the flexible rows of eq. (4) gain ``-D qdot_f``.
+
+        ``D = 2 zeta diag(sqrt(K_ii M_ff,ii))`` with zeta = ``device.damping_ratio``, K the linear
+        stiffness and M_ff the flexible block of the mass matrix at q = 0 (hub locked). This is exact
+        modal damping (each locked-hub mode decays as ``exp(-zeta omega_i t)``) when the assumed modes
+        are orthogonal in K and M_ff (the uniform clamped-free beam in its own modes); otherwise it is
+        the *definition* of the damping. Works for batches and for object arrays of arb balls
+        (``np.sqrt`` calls each ball's ``sqrt``); zeros for an undamped device.
+        """
+        kd = np.diagonal(self.stiffness, axis1=-2, axis2=-1)
+        md = np.diagonal(self.mass_matrix[..., :-1, :-1], axis1=-2, axis2=-1)
+        zeta = np.asarray(self.device.damping_ratio)[..., None]
+        diag = 2.0 * zeta * np.sqrt(kd * md)
+        return frozen(diag[..., :, None] * np.eye(self.n_modes))
+
+    @property
+    def damped(self) -> bool:
+        """Whether any beam mode is damped (``device.damping_ratio`` nonzero for some device)."""
+        return bool(np.any(np.asarray(self.device.damping_ratio) != 0.0))
+
+    @cached_property
     def cubic_coefficients(self) -> np.ndarray:
         """``(N, N, N, N)`` tensor C = 4 Q: the cubic elastic force is ``C(q, q, q)`` [N/m^3]."""
         return frozen(4.0 * self.quartic)
@@ -380,6 +403,7 @@ class HubBeamModel(Batched):
             "n_modes": self.n_modes,
             "mass_matrix": self.mass_matrix.tolist(),
             "stiffness": self.stiffness.tolist(),
+            "damping": self.damping.tolist(),
             "cubic": self.cubic_coefficients.tolist(),
             "quartic_energy": self.quartic.tolist(),
             "frequencies_locked_rad_s": self.frequencies_locked.tolist(),

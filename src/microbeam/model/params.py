@@ -49,6 +49,7 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "l2",
     "hub_radius",
     "tip_mass",
+    "damping_ratio",
 )
 
 _UNITS = {
@@ -65,6 +66,7 @@ _UNITS = {
     "poisson_ratio": "1",
     "hub_radius": "m",
     "tip_mass": "kg",
+    "damping_ratio": "1",
 }
 
 
@@ -100,12 +102,17 @@ class Device(Batched):
         distance r_h from the rotation axis). Default 0 (the paper's eq. 2).
     tip_mass : float
         Point mass m_t [kg] at the free end x = L (a gripper, a probe). Default 0.
+    damping_ratio : float
+        Modal damping ratio zeta [-] of every beam mode, ``0 <= zeta < 1`` (a quality factor
+        Q = 1 / (2 zeta)). Default 0: undamped, the paper's model (eq. 4); the damping matrix is
+        :attr:`microbeam.model.assembly.HubBeamModel.damping`.
 
     Raises
     ------
     ParameterError
         If a value is not finite, not positive (lengths, moduli, density, hub
-        inertia), negative (length scales) or outside (-1, 0.5) (Poisson ratio).
+        inertia), negative (length scales), outside (-1, 0.5) (Poisson ratio) or outside
+        [0, 1) (damping ratio).
     """
 
     length: float = 500e-6
@@ -121,6 +128,7 @@ class Device(Batched):
     poisson_ratio: float = 0.27
     hub_radius: float = 0.0
     tip_mass: float = 0.0
+    damping_ratio: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -151,6 +159,12 @@ class Device(Batched):
                 raise ParameterError(
                     f"Device.{name} = {bad!r} {_UNITS[name]} is {what} and must be >= 0 (0: none)."
                 )
+        bad = _first(self.damping_ratio, lambda v: not 0.0 <= v < 1.0)
+        if bad is not None:
+            raise ParameterError(
+                f"Device.damping_ratio = {bad!r} must lie in [0, 1) (0: undamped; Q = 1/(2 zeta), "
+                "e.g. 5e-4 for Q = 1000)."
+            )
         bad = _first(self.poisson_ratio, lambda v: not -1.0 < v < 0.5)
         if bad is not None:
             raise ParameterError(
@@ -267,6 +281,11 @@ class Device(Batched):
         new = {}
         for name, delta in changes.items():
             d = check_relative_change(name, delta)
+            if name == "damping_ratio" and np.any(np.asarray(self.damping_ratio) == 0.0):
+                raise ParameterError(
+                    "A relative change of damping_ratio needs a damped device, but this one is "
+                    "undamped (damping_ratio = 0); set damping_ratio or quality_factor in [device] first."
+                )
             new[name] = getattr(self, name) * (1.0 + d)
         return self.replace(**new)
 

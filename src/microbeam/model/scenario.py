@@ -16,7 +16,9 @@ A scenario file describes the device (and, optionally, the model options)::
     modes = 1
     theory = "paper"
 
-Keys left out keep the Table 1 values. Plain numbers are read as SI.
+Keys left out keep the Table 1 values. Plain numbers are read as SI. Structural damping of the
+beam modes is ``damping_ratio = 5e-4`` (zeta) or ``quality_factor = 1000`` (zeta = 1 / (2 Q)), not
+both; default none.
 Unknown keys, wrong dimensions ("500 kg" for a length), non-finite or
 out-of-range values and missing files raise :class:`ConfigError` or
 :class:`UnitError` naming the key, the value and the rule.
@@ -188,6 +190,18 @@ _SECTIONS = {"device", "model"}
 _MODEL_KEYS = {"modes", "theory", "kinetics", "nonlinearity", "clamp"}
 
 
+def _damping_from_quality(raw: Any, both: bool, source: str) -> float:
+    """The damping ratio zeta = 1 / (2 Q) of ``[device] quality_factor = Q`` (checked: Q > 0.5, alone)."""
+    if both:
+        raise ConfigError(f"{source}: device.damping_ratio and device.quality_factor are both given; "
+                          "give one of them (zeta = 1 / (2 Q)).")
+    q = parse_quantity(raw, "1", key="device.quality_factor")
+    if not q > 0.5:
+        raise ConfigError(f"{source}: device.quality_factor = {raw!r} must be > 0.5 (an underdamped beam, "
+                          "zeta = 1 / (2 Q) < 1); MEMS beams have Q of 1e2 to 1e4.")
+    return 1.0 / (2.0 * q)
+
+
 def load_config(path: str | Path | None) -> Scenario:
     """Read a TOML scenario file (see the module docstring).
 
@@ -298,11 +312,15 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scena
     if not isinstance(dev, dict):
         raise ConfigError(f"{source}: 'device' must be a table ([device]).")
     values: dict[str, float] = {}
+    dev = dict(dev)
+    quality = dev.pop("quality_factor", None)
+    if quality is not None:
+        values["damping_ratio"] = _damping_from_quality(quality, "damping_ratio" in dev, source)
     for key, raw in dev.items():
         if key not in _DEVICE_UNITS:
             raise ConfigError(
                 f"{source}: unknown key device.{key} = {raw!r}; valid keys are "
-                f"{', '.join(_DEVICE_UNITS)}."
+                f"{', '.join(_DEVICE_UNITS)}, quality_factor."
             )
         value = parse_quantity(raw, _DEVICE_UNITS[key], key=f"device.{key}")
         if key in _POSITIVE and value <= 0:
