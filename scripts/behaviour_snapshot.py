@@ -174,6 +174,8 @@ ADDED_KEYS: dict[str, str] = {
     "clamp": "issue 11: the clamp condition of the basis is a choice (natural, kong)",
     "hub_radius": "issue 11: device parameter, default 0 (the paper's eq. 2)",
     "tip_mass": "issue 11: device parameter, default 0",
+    "damping_ratio": "issue 20: device parameter (modal structural damping ratio zeta), default 0: undamped",
+    "damping": "issue 20: model reports its modal damping matrix D [N s/m] (zeros when undamped)",
     "design_nonlinearity": "issue 11: simulate reports the cubic the controller was designed with",
     "plant": "issue 11: reproduce names the plant it judged the controller on (kinetics x nonlinearity)",
     "t_stop_s": "issue 10: simulate reports where the integrator stopped beside the last saved sample",

@@ -61,3 +61,22 @@ def test_bad_damping_in_a_scenario_is_one_line(workdir, name: str, fragment: str
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("microbeam: error: "), r.stderr[-2000:]
     assert fragment in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("argv", [("certify", "--uncertainty", "damping_ratio=-0.5:0.5"),
+                                  ("tune", "--uncertainty", "damping_ratio=-0.5:0.5"),
+                                  ("robustness", "--param", "damping_ratio")])
+def test_relative_change_of_an_undamped_device_is_refused(workdir, argv) -> None:
+    r = _run(workdir, *argv)
+    assert r.returncode == 2, r.stderr[-2000:]
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr[-2000:]
+    assert "A relative change of damping_ratio needs a damped device" in lines[0], lines[0]
+
+
+def test_damping_ratio_is_an_uncertain_parameter_of_a_damped_device(workdir) -> None:
+    r = _run(workdir, "certify", "--config", "q.toml", "--uncertainty", "damping_ratio=-0.5:0.5", "--json")
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout)
+    assert out["uncertainty"]["damping_ratio"] == [-0.5, 0.5]
+    assert out["verdict"] == "proved"

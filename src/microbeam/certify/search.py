@@ -33,7 +33,7 @@ from microbeam.errors import ParameterError
 from microbeam.implement.implementation import Implementation
 from microbeam.implement.loop import digital_loop
 from microbeam.model.assembly import HubBeamModel
-from microbeam.model.plant import Plant, as_plant
+from microbeam.model.plant import Plant, as_plant, check_uncertain_parameter
 
 __all__ = ["ROUTH_MAX_ORDER", "VERDICTS", "Certificate", "SubBox", "branch_and_bound", "certify"]
 
@@ -213,6 +213,8 @@ def certify(
     p = as_plant(plant)
     if p.batch_shape:
         raise ParameterError(f"plant is a batch of {p.batch_shape} plants; certify one nominal plant.")
+    for name in u.names:  # a change that cannot change the plant (e.g. of an undamped device's zeta)
+        check_uncertain_parameter(name, p.model)
     t0 = time.perf_counter()
     loop = BoxLoop.build(p, controller, u.names)
     return branch_and_bound(

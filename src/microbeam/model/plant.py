@@ -225,6 +225,8 @@ def check_uncertain_parameter(name: str, model: HubBeamModel) -> None:
         nominal value is 0 (a relative change of 0 is 0).
     """
     check_relative_change(name, 0.0)
+    if name == "damping_ratio":
+        model.device.with_changes({name: 0.0})  # refuses an undamped device (Device.with_changes)
     uses = {s for scales in LENGTH_SCALES.values() for s in scales}
     if name in uses and name not in LENGTH_SCALES[model.theory]:
         theories = [t for t, s in LENGTH_SCALES.items() if name in s]

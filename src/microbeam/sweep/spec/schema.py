@@ -207,7 +207,8 @@ class SweepSpec:
                       **{k: str(v) for k, v in (("kinetics", self.kinetics),
                                                 ("nonlinearity", self.nonlinearity), ("clamp", self.clamp))
                          if v != _PLANT_DEFAULTS[k]}},
-            "nominal": self.nominal.to_dict(),
+            # an undamped nominal device (the default) hashes as before damping_ratio existed
+            "nominal": {k: v for k, v in self.nominal.to_dict().items() if k != "damping_ratio" or v != 0.0},
             "horizon": {"t_end_s": self.t_end, "periods": self.periods},
             "solver": {
                 "rtol": self.rtol,
