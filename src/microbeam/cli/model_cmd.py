@@ -94,6 +94,11 @@ def model_cmd(
                         ((k, v, d.units()[k]) for k, v in d.to_dict().items())))
     console.print(matrix_table("Mass matrix M (q_1..q_N, q_theta)", model.mass_matrix, "SI"))
     console.print(matrix_table("Linear stiffness K", model.stiffness, "N/m"))
+    if model.damped:
+        console.print(matrix_table(f"Modal damping D (zeta = {d.damping_ratio:g}, Q = "
+                                   f"{1 / (2 * d.damping_ratio):g})", model.damping, "N s/m"))
+    else:
+        say("Structural damping: none (damping_ratio = 0, the paper's model)")
     if model.n_modes == 1:
         say(f"K1 = {model.K1:.6e} N/m,  K2 = {model.K2:.6e} N/m^3 "
             f"(eq. 4: g_f = K1 q_f - K2 q_f^3; K2 < 0 means hardening)")

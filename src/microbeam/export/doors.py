@@ -60,7 +60,7 @@ SIGNAL_UNITS = {"q_theta": "rad", "qdot_theta": "rad/s", "q_r": "m", "qdot_r": "
 #: Units of the model arrays of the ``.mat`` file (modal coordinates q_r in m, the hub angle in rad):
 #: K acts on q_f (N/m), U_4 = sum Q_rstu q_r q_s q_t q_u (J/m^4), C3 = 4 Q gives a force per m^3,
 #: ``tip`` maps q_f [m] to w(L) [m]. M mixes units: see :func:`mass_matrix_units`.
-MAT_UNITS = {"K": "N/m", "Q": "J/m^4", "C3": "N/m^3", "tip": "m/m",
+MAT_UNITS = {"K": "N/m", "Dmodal": "N*s/m", "Q": "J/m^4", "C3": "N/m^3", "tip": "m/m",
              "frequencies_locked_rad_s": "rad/s", "frequencies_free_hub_rad_s": "rad/s"}
 
 
@@ -313,7 +313,8 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
     Returns
     -------
     dict
-        ``M``, ``K``, ``Q`` (quartic energy tensor), ``C3`` (cubic force tensor), ``tip``,
+        ``M``, ``K``, ``Dmodal`` (modal damping matrix, zeros when undamped), ``Q`` (quartic energy
+        tensor), ``C3`` (cubic force tensor), ``tip``,
         frequencies [rad/s], ``units`` (a struct: the unit of each of them, M entry-wise,
         :data:`MAT_UNITS`), ``device`` and ``device_units``, ``plant`` and ``closed_loop``
         (structs ``A, B, C, D``, signal names and units), ``controller`` and ``microbeam_version``.
@@ -327,14 +328,15 @@ def model_mat_contents(model: HubBeamModel, *, controller: Controller | None = N
     summary = model.summary()
     plant = Plant.from_model(model)
     out: dict[str, Any] = {
-        "M": np.asarray(model.mass_matrix), "K": np.asarray(model.stiffness), "Q": np.asarray(model.quartic),
+        "M": np.asarray(model.mass_matrix), "K": np.asarray(model.stiffness),
+        "Dmodal": np.asarray(model.damping), "Q": np.asarray(model.quartic),
         "C3": np.asarray(model.cubic_coefficients), "tip": np.asarray(model.tip),
         "frequencies_locked_rad_s": np.asarray(summary["frequencies_locked_rad_s"]),
         "frequencies_free_hub_rad_s": np.asarray(summary["frequencies_free_hub_rad_s"]),
         "units": {"M": mass_matrix_units(model.n_modes), **MAT_UNITS},
         "n_modes": model.n_modes, "theory": str(model.theory),
         "device": model.device.to_dict(), "device_units": Device.units(),
-        "equations": "M q'' + [K q_f + C3(q_f,q_f,q_f); 0] = [0; tau], U = 1/2 q_f' K q_f + "
+        "equations": "M q'' + [K q_f + Dmodal q_f' + C3(q_f,q_f,q_f); 0] = [0; tau], U = 1/2 q_f' K q_f + "
                      "sum Q_rstu q_r q_s q_t q_u, C3 = 4 Q (eq. 4 in N modes); x = (q, qdot)",
         "plant": _ss_struct(plant_statespace(plant)),
         "closed_loop": _ss_struct(closed_loop_statespace(linearize(plant, controller))),
