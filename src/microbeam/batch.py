@@ -17,7 +17,8 @@ from numpy.typing import ArrayLike
 
 from microbeam.docstrings import filldoc
 
-__all__ = ["Batched", "bordered", "column", "inverse", "real_array", "scalar_or_array", "take_value"]
+__all__ = ["Batched", "bordered", "column", "generalized_eigvalsh", "inverse", "real_array",
+           "scalar_or_array", "take_value"]
 
 
 @filldoc
@@ -102,6 +103,28 @@ def inverse(a: np.ndarray) -> np.ndarray:
                     m[i] = [x - f * y for x, y in zip(m[i], m[k], strict=True)]
         out[idx] = np.array([row[n:] for row in m], dtype=object)
     return out
+
+
+def generalized_eigvalsh(k: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Eigenvalues of ``K v = lambda M v`` (``M`` SPD), ascending, for stacks ``(..., N, N)``.
+
+    Reduced to a standard symmetric problem with the Cholesky factor of ``M``
+    (``L^-1 K L^-T``), which numpy solves batched.
+
+    Parameters
+    ----------
+    k, m : numpy.ndarray
+        ``(..., N, N)`` symmetric ``K`` and symmetric positive definite ``M``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., N)`` eigenvalues.
+    """
+    chol = np.linalg.cholesky(m)
+    a = np.linalg.solve(chol, k)
+    a = np.linalg.solve(chol, np.swapaxes(a, -1, -2))
+    return np.linalg.eigvalsh(0.5 * (a + np.swapaxes(a, -1, -2)))
 
 
 def bordered(ff: np.ndarray, off: np.ndarray, corner: ArrayLike) -> np.ndarray:

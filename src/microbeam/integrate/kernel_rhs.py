@@ -7,8 +7,7 @@ allocate nothing (scratch comes in ``w``). A system is packed by
 :func:`~microbeam.integrate.system_pack.pack_rows` into ``P = (ints, Minv, K, lin, cmat, monos,
 pairs, inert, prof)`` (:class:`~microbeam.integrate.system_pack.KernelSystem`):
 
-* ``ints`` = ``(n, nmono, npair, mass, profile_kind)``; ``Minv``, ``K`` flattened ``(n*n,)``
-  (a damped system's ``K`` is ``[K, D]``, ``(2*n*n,)``: the force ``-K q - D v``);
+* ``ints`` = ``(n, nmono, npair, mass, profile_kind)``; ``Minv``, ``K`` flattened (damped: ``[K, D]``);
 * ``lin`` = ``[b, kq, kv, qref, cm, tip]`` (``6n``) then ``kc, tau0``;
 * the cubic force over its distinct monomials: ``cubic_r = sum_k cmat[k n + r] * (q_s q_t) * q_u``
   over the monomials ``monos[k] = (pair, u)`` with ``pairs[pair] = (s, t)``, ``s <= t <= u``
@@ -22,12 +21,11 @@ pairs, inert, prof)`` (:class:`~microbeam.integrate.system_pack.KernelSystem`):
 
 Constant mass (``mass == 0``, no profile): ``v' = Minv (b tau - K q - D v - cubic(q))``, the cubic
 over its monomials (the same to the bit as the dense loop over ``C`` for a tensor with one
-permutation per monomial, e.g. one mode). For one mode
-(``n = 2``) :func:`rhs_two_point` is the same arithmetic unrolled, with the state in
-registers (the ``"two"`` variant of :data:`VARIANTS`; a test checks it equals the general
-form to the bit). Otherwise the configuration-dependent mass matrix and the inertial forces of
-:func:`microbeam.integrate.rhs.rhs_full_np` are added and ``M(q) a = f`` is solved by
-Cholesky; under a prescribed hub motion only the flexible rows are solved and the return
+permutation per monomial, e.g. one mode). For one undamped mode (``n = 2``) :func:`rhs_two_point` is
+the same arithmetic unrolled, state in registers (the ``"two"`` variant of :data:`VARIANTS`; a test
+checks it equals the general form to the bit). Otherwise the configuration-dependent mass matrix and
+the inertial forces of :func:`microbeam.integrate.rhs.rhs_full_np` are added and ``M(q) a = f`` is
+solved by Cholesky; under a prescribed hub motion only the flexible rows are solved and the return
 value is the hub torque the motion needs.
 """
 
@@ -107,9 +105,7 @@ def torque_lin(y, n, lin):  # pragma: no cover - compiled
 
 @register_jitable(inline="always")
 def _forces(y, tau, P, w, o_f, o_p):  # pragma: no cover - compiled
-    """``f = b tau - K q - D v - cubic(q)`` into ``w[o_f:o_f+n]`` (pair products in ``w[o_p:]``).
-
-    ``K`` is ``[K, D]`` (``2 n n``) for a damped system, ``K`` alone (``n n``) otherwise."""
+    """``f = b tau - K q - D v - cubic(q)`` into ``w[o_f:o_f+n]`` (pair products in ``w[o_p:]``)."""
     ints, K, lin, cmat, monos, pairs = P[0], P[2], P[3], P[4], P[5], P[6]
     n = ints[0]
     for k in range(ints[2]):
@@ -118,9 +114,8 @@ def _forces(y, tau, P, w, o_f, o_p):  # pragma: no cover - compiled
         f = lin[j] * tau
         for k in range(n):
             f -= K[j * n + k] * y[k]
-        if K.shape[0] > n * n:
-            for k in range(n):
-                f -= K[n * n + j * n + k] * y[n + k]
+        for k in range(K.shape[0] // n - n):  # the damping [K, D]: n terms, none when undamped
+            f -= K[n * n + j * n + k] * y[n + k]
         w[o_f + j] = f
     for k in range(ints[1]):
         a = w[o_p + monos[2 * k]]
@@ -320,7 +315,7 @@ def rhs_two_point(q0, q1, v0, v1, m00, m01, m10, m11, k00, k01, k10, k11, b0, b1
 
 @register_jitable
 def rhs_two(y, out, P):  # pragma: no cover - compiled
-    """:func:`rhs_two_point` on a packed undamped one-mode system (``y``, ``out``: length 4); returns tau."""
+    """:func:`rhs_two_point` on a packed one-mode system (``y``, ``out`` of length 4); returns tau."""
     Mi, K, lin, c = P[1], P[2], P[3], P[4]
     a0, a1, tau = rhs_two_point(y[0], y[1], y[2], y[3], Mi[0], Mi[1], Mi[2], Mi[3], K[0], K[1], K[2], K[3],
                                 lin[0], lin[1], lin[2], lin[3], lin[4], lin[5], lin[6], lin[7], lin[8],
@@ -401,6 +396,5 @@ def _inline_unrolled(expr, caller_info, callee_info) -> bool:  # pragma: no cove
 
 overload(rhs_v, inline=_inline_unrolled)(_rhs_v_impl)
 overload(rhs_v_cold)(_rhs_v_impl)
-#: Variant markers of the kernels: the unrolled one-mode form, the constant-mass form and the
-#: general form (configuration-dependent mass, prescribed hub motion), by name.
+#: Variant markers of the kernels by name: unrolled one-mode, constant mass, general (variable mass, profile).
 VARIANTS = {"two": np.int8(1), "lanes": np.int16(0), "any": np.int64(2)}

@@ -5,15 +5,14 @@ for one closed loop or ``B`` of them along a leading batch axis: the scalar and 
 take one, the lane-batched engine a batch, the linearisation (:meth:`PolySystem.state_matrix`) both.
 
 Field shapes, for ``n`` coordinates: ``Minv``, ``K`` and the optional damping ``D`` ``(n, n)``;
-``C`` ``(n, n, n, n)``; ``b``, ``kq``, ``kv``, ``qref``, ``cm``, ``tip`` ``(n,)``; ``kc``, ``tau0`` scalars.
-The optional
-fields of a configuration-dependent mass matrix (``N = n - 1`` modes): ``M0``, ``Kc`` ``(N, N)``,
-``mb`` ``(N,)``, ``J0`` scalar, ``Ct`` ``(N, N, N)``, ``Et``, ``Z`` ``(N, N, N, N)`` and the switches
-``alpha``, ``beta`` in {0, 1} (equations in :func:`~microbeam.integrate.rhs.rhs_full_np`); an
-optional :class:`~microbeam.integrate.profile.HubProfile` prescribes the hub motion. A batched
-system has a leading axis ``B`` on some fields; a field given without it (or with a batch
-axis of length 1) is shared by every lane and stored as a zero-stride broadcast view, which
-costs no memory. C-contiguous float64 inputs are not copied (large sweeps would double their
+``C`` ``(n, n, n, n)``; ``b``, ``kq``, ``kv``, ``qref``, ``cm``, ``tip`` ``(n,)``; ``kc``, ``tau0``
+scalars. The optional fields of a configuration-dependent mass matrix (``N = n - 1`` modes): ``M0``,
+``Kc`` ``(N, N)``, ``mb`` ``(N,)``, ``J0`` scalar, ``Ct`` ``(N, N, N)``, ``Et``, ``Z`` ``(N, N, N, N)``
+and the switches ``alpha``, ``beta`` in {0, 1} (equations in :func:`~microbeam.integrate.rhs.rhs_full_np`);
+an optional :class:`~microbeam.integrate.profile.HubProfile` prescribes the hub motion. A batched
+system has a leading axis ``B`` on some fields; a field given without it (or with a batch axis of
+length 1) is shared by every lane and stored as a zero-stride broadcast view, which costs no
+memory. C-contiguous float64 inputs are not copied (large sweeps would double their
 memory), so do not modify them afterwards.
 """
 
@@ -78,8 +77,8 @@ class PolySystem:
     tip : array_like, shape (n,) or (B, n), optional
         Tip-deflection row (tip deflection ``= tip @ q``); default zeros.
     D : array_like, shape (n, n) or (B, n, n), optional
-        Linear damping matrix: the force ``-D v`` joins ``-K q`` (structural damping of the beam
-        modes, :attr:`~microbeam.model.assembly.HubBeamModel.damping`); default None, undamped.
+        Damping matrix, the force ``-D v`` (:attr:`~microbeam.model.assembly.HubBeamModel.damping`);
+        default None: undamped.
     M0, mb, J0, Kc, Ct, Et, Z : array_like, optional
         Configuration-dependent mass matrix and inertial tensors (module docstring); default
         None, the constant mass ``Minv^-1``. ``M0``, ``mb``, ``J0`` come together; the
@@ -136,9 +135,8 @@ class PolySystem:
         alpha, beta = check_switches(self.alpha, self.beta, self.profile)
         object.__setattr__(self, "alpha", alpha)
         object.__setattr__(self, "beta", beta)
-        damped = ("D",) if raw["D"] is not None else ()
-        variable = bool(self.alpha or self.beta)
-        names = _NAMES + damped + inertia_defaults(raw, n, variable, self.profile is not None)
+        names = _NAMES + (("D",) if raw["D"] is not None else ()) + inertia_defaults(
+            raw, n, bool(self.alpha or self.beta), self.profile is not None)
         arrays: dict[str, np.ndarray] = {}
         batched = False
         for name in names:
@@ -311,23 +309,18 @@ class PolySystem:
         PolySystem
             The batch.
         """
-        if len(systems) == 0:
-            raise ParameterError("systems is empty; pass at least one PolySystem.")
         ns = {s.n for s in systems}
+        if not ns:
+            raise ParameterError("systems is empty; pass at least one PolySystem.")
         if len(ns) != 1:
-            raise ParameterError(
-                f"the systems have different sizes n = {sorted(ns)}; stack only systems "
-                "with the same number of coordinates."
-            )
-        for s in systems:
-            s._require_single("stack()")
+            raise ParameterError(f"the systems have different sizes n = {sorted(ns)}; stack only systems "
+                                 "with the same number of coordinates.")
+        _ = [s._require_single("stack()") for s in systems]
         first = systems[0]
         kinds = {(s.M0 is None, s.alpha, s.beta, s.profile and s.profile.kind, s.D is None) for s in systems}
         if len(kinds) != 1:
-            raise ParameterError(
-                "the systems differ in their mass model, damping or hub profile; stack only systems with "
-                "the same alpha, beta and profile kind (with or without M0, with or without D)."
-            )
+            raise ParameterError("the systems differ in their mass model, damping or hub profile; stack only "
+                                 "systems with the same alpha, beta, profile kind, M0 or not and D or not.")
         fields_ = {name: np.stack([np.asarray(getattr(s, name)) for s in systems])
                    for name in first._field_names()}
         if tip is not None:

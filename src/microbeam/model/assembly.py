@@ -25,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
-from microbeam.batch import Batched, scalar_or_array
+from microbeam.batch import Batched, generalized_eigvalsh, scalar_or_array
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.model.integrals import ModalIntegrals, frozen
@@ -37,28 +37,6 @@ from microbeam.model.theories import basis_integrals, elastic_tensors
 __all__ = ["DEFAULT_SPEC", "HubBeamModel", "generalized_eigvalsh"]
 
 DEFAULT_SPEC = ModelSpec()  #: The paper's model: one mode, eqs. (1)-(2), the stretching cubic, clamped-free.
-
-
-def generalized_eigvalsh(k: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """Eigenvalues of ``K v = lambda M v`` (``M`` SPD), ascending, for stacks ``(..., N, N)``.
-
-    Reduced to a standard symmetric problem with the Cholesky factor of ``M``
-    (``L^-1 K L^-T``), which numpy solves batched.
-
-    Parameters
-    ----------
-    k, m : numpy.ndarray
-        ``(..., N, N)`` symmetric ``K`` and symmetric positive definite ``M``.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(..., N)`` eigenvalues.
-    """
-    chol = np.linalg.cholesky(m)
-    a = np.linalg.solve(chol, k)
-    a = np.linalg.solve(chol, np.swapaxes(a, -1, -2))
-    return np.linalg.eigvalsh(0.5 * (a + np.swapaxes(a, -1, -2)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -235,8 +213,7 @@ class HubBeamModel(Batched):
         stiffness and M_ff the flexible block of the mass matrix at q = 0 (hub locked). This is exact
         modal damping (each locked-hub mode decays as ``exp(-zeta omega_i t)``) when the assumed modes
         are orthogonal in K and M_ff (the uniform clamped-free beam in its own modes); otherwise it is
-        the *definition* of the damping. Works for batches and for object arrays of arb balls
-        (``np.sqrt`` calls each ball's ``sqrt``); zeros for an undamped device.
+        the *definition* of the damping. Batches and arb balls (``np.sqrt`` calls ``.sqrt()``) too.
         """
         kd = np.diagonal(self.stiffness, axis1=-2, axis2=-1)
         md = np.diagonal(self.mass_matrix[..., :-1, :-1], axis1=-2, axis2=-1)
@@ -246,7 +223,7 @@ class HubBeamModel(Batched):
 
     @property
     def damped(self) -> bool:
-        """Whether any beam mode is damped (``device.damping_ratio`` nonzero for some device)."""
+        """Whether a beam mode is damped (``device.damping_ratio`` nonzero for some device)."""
         return bool(np.any(np.asarray(self.device.damping_ratio) != 0.0))
 
     @cached_property
