@@ -153,10 +153,11 @@ def simulate_prescribed(
     xarray.Dataset
         ``q_f`` (time, mode) [m], ``q_theta`` [rad], ``qdot_f`` [m/s], ``qdot_theta`` [rad/s],
         ``tau`` (the torque the motion needs) [N m], ``tip_deflection`` [m] (rotating frame),
-        ``mechanical_energy`` [J] and ``power`` (``theta_t tau``) [W]. Attributes: plant, motion,
-        solver, status (``"diverged"`` also when ``|tip| > L``: the beam model is no longer
-        valid), message and the summary ``tip_deflection_min_m``, ``tip_deflection_final_m``,
-        ``torque_max_N_m``.
+        ``mechanical_energy`` [J] and ``power`` (``theta_t tau``) [W]; on a damped plant also
+        ``damping_power`` (``-qdot_f.D qdot_f``) [W], so that the energy's rate is their sum.
+        Attributes: plant, motion, solver, status (``"diverged"`` also when ``|tip| > L``: the
+        beam model is no longer valid), message and the summary ``tip_deflection_min_m``,
+        ``tip_deflection_final_m``, ``torque_max_N_m``.
     """
     p = as_plant(plant)
     model = p.model
@@ -215,6 +216,9 @@ def simulate_prescribed(
         "mechanical_energy": ("time", energy, {"units": "J", "long_name": "kinetic + elastic energy"}),
         "power": ("time", qd[:, N] * tau, {"units": "W", "long_name": "hub power theta_t tau"}),
     }
+    if model.damped:  # d mechanical_energy / dt = power + damping_power
+        data["damping_power"] = ("time", -np.einsum("tr,...rs,ts->t", qd[:, :N], model.damping, qd[:, :N]),
+                                 {"units": "W", "long_name": "structural damping power -qdot_f.D qdot_f"})
     attrs = {
         "title": "microbeam beam under a prescribed hub motion",
         "microbeam_version": __version__,

@@ -114,3 +114,22 @@ def test_simulate_reports_the_damping_power_and_its_share_of_the_energy_rate() -
     undamped = simulate(Plant.from_device(TABLE1), ctrl0, initial_state(plant, q_f=1e-7), 2e-4, n_save=401)
     assert "damping_power" not in undamped
     assert linearize(plant, ctrl).max_real < linearize(Plant.from_device(TABLE1), ctrl).max_real
+
+
+def test_prescribed_spin_up_energy_balance_with_damping() -> None:
+    """Under a prescribed spin-up: d(T + U)/dt = theta_t tau + damping_power (the outputs close)."""
+    from microbeam.prescribed import HubMotion, simulate_prescribed
+
+    h = float(np.sqrt(12 * 2e-7 / 4e-4))  # the Kane-Ryan-Banerjee beam (tests/core/test_prescribed.py)
+    krb = TABLE1.replace(length=10.0, width=4e-4 / h, thickness=h, youngs_modulus=7e10, density=3000.0,
+                         hub_inertia=1.0, damping_ratio=0.02)
+    plant = Plant.from_device(krb, ModelSpec(3, kinetics="full", nonlinearity="inextensible"))
+    ds = simulate_prescribed(plant, HubMotion("spin-up", 4.0, 15.0), 20.0, n_save=4001,
+                             options=SolverOptions(rtol=1e-11, atol=1e-13))
+    t = ds.time.values
+    supplied = cumulative_simpson(ds.power.values + ds.damping_power.values, x=t, initial=0.0)
+    gained = ds.mechanical_energy.values - ds.mechanical_energy.values[0]
+    taken = -cumulative_simpson(ds.damping_power.values, x=t, initial=0.0)[-1]
+    assert taken > 1e-5 * np.ptp(gained)
+    # without the damping's share the balance would miss by `taken` (2.5e-2 J here; residual ~1e-8 J)
+    assert np.max(np.abs(gained - supplied)) < 1e-4 * taken
