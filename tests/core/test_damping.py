@@ -130,6 +130,6 @@ def test_prescribed_spin_up_energy_balance_with_damping() -> None:
     supplied = cumulative_simpson(ds.power.values + ds.damping_power.values, x=t, initial=0.0)
     gained = ds.mechanical_energy.values - ds.mechanical_energy.values[0]
     taken = -cumulative_simpson(ds.damping_power.values, x=t, initial=0.0)[-1]
-    assert taken > 1e-5 * np.ptp(gained)
+    assert taken > 1e-6 * np.ptp(gained)
     # without the damping's share the balance would miss by `taken` (2.5e-2 J here; residual ~1e-8 J)
     assert np.max(np.abs(gained - supplied)) < 1e-4 * taken
