@@ -133,3 +133,39 @@ def test_damping_field_is_validated() -> None:
         PolySystem(**fields_, D=np.zeros(3))
     with pytest.raises(ParameterError, match="D contains a non-finite entry"):
         PolySystem(**fields_, D=np.full((2, 2), np.nan))
+
+
+def test_gpu_engine_runs_a_damped_batch_under_the_simulator() -> None:
+    """The CUDA kernel (numba's simulator, in a subprocess) gives the lane engine's result on damped lanes."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = """
+import numpy as np
+from microbeam.closed_loop import nondim_system
+from microbeam.feedback import FeedbackLaw
+from microbeam.integrate import PolySystem, integrate_batch
+from microbeam.integrate.gpu import integrate_gpu
+from microbeam.model.params import TABLE1
+from microbeam.model.plant import Plant
+lanes = []
+for z in (1e-3, 3e-2):
+    plant = Plant.from_device(TABLE1.replace(damping_ratio=z), 2)
+    zero = np.zeros(3)
+    lanes.append(nondim_system(plant, FeedbackLaw(kq=zero, kv=zero, q_ref=zero, cm=zero)).system)
+batch = PolySystem.stack(lanes)
+y0 = np.array([0.5, 0.2, 0.0, 0.0, 0.0, 0.1])
+kw = dict(method="dop853", rtol=1e-8, atol=1e-10)
+g, c = integrate_gpu(batch, y0, 20.0, **kw), integrate_batch(batch, y0, 20.0, **kw)
+assert np.all(g.status == 0), g.status
+np.testing.assert_allclose(g.y_final, c.y_final, rtol=0, atol=1e-12)
+assert not np.allclose(g.y_final[0], g.y_final[1], atol=1e-3)
+print("ok")
+"""
+    env = {**os.environ, "NUMBA_ENABLE_CUDASIM": "1"}
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900,
+                         cwd=root)
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]
