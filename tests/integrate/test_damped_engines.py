@@ -169,3 +169,13 @@ print("ok")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900,
                          cwd=root)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]
+
+
+def test_stacking_damped_with_undamped_systems_is_refused() -> None:
+    from microbeam.errors import ParameterError
+
+    damped = _free_loop(1, hub=1.0)[1].system
+    undamped = _free_loop(1, 0.0, hub=1.0)[1].system
+    with pytest.raises(ParameterError, match="differ in their mass model, damping or hub profile"):
+        PolySystem.stack([damped, undamped])
+    assert PolySystem.stack([damped, damped]).take([1]).D.shape == (1, 2, 2)
