@@ -211,10 +211,8 @@ class PolySystem:
 
     def _require_single(self, what: str) -> None:
         if self.batch_shape:
-            raise ParameterError(
-                f"{what} needs one system but this one is a batch of {self.batch_size}; take one "
-                "lane with system.lane(i)."
-            )
+            raise ParameterError(f"{what} needs one system but this one is a batch of {self.batch_size}; "
+                                 "take one lane with system.lane(i).")
 
     def params(self) -> PolyParams:
         """Parameters of one system in the argument order of the compiled ``rhs`` and ``torque``.
@@ -315,7 +313,8 @@ class PolySystem:
         if len(ns) != 1:
             raise ParameterError(f"the systems have different sizes n = {sorted(ns)}; stack only systems "
                                  "with the same number of coordinates.")
-        _ = [s._require_single("stack()") for s in systems]
+        for s in systems:
+            s._require_single("stack()")
         first = systems[0]
         kinds = {(s.M0 is None, s.alpha, s.beta, s.profile and s.profile.kind, s.D is None) for s in systems}
         if len(kinds) != 1:
