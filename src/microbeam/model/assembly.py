@@ -10,10 +10,11 @@ and the potential energy of eq. (1) (or another theory, :mod:`microbeam.model.th
 gives ``U = 1/2 q_f^T K q_f + sum Q_rstu q_r q_s q_t q_u`` with a symmetric
 4-index tensor Q. The equations of motion are
 
-    M q'' + [K q_f + 4 Q(q_f, q_f, q_f); 0] = [0; tau],
+    M q'' + [K q_f + 4 Q(q_f, q_f, q_f) + D q_f'; 0] = [0; tau],
 
 which for N = 1 is eq. (4) with ``K1 = K_11`` and ``K2 = -4 Q_1111`` (the stretching
 energy is positive, so the force hardens and K2 < 0 in eq. (4)'s ``K1 q_f - K2 q_f^3``).
+``D`` is the modal structural damping (:attr:`HubBeamModel.damping`; zero for the paper's model).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
-from microbeam.batch import Batched, scalar_or_array
+from microbeam.batch import Batched, generalized_eigvalsh, scalar_or_array
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.model.integrals import ModalIntegrals, frozen
@@ -36,28 +37,6 @@ from microbeam.model.theories import basis_integrals, elastic_tensors
 __all__ = ["DEFAULT_SPEC", "HubBeamModel", "generalized_eigvalsh"]
 
 DEFAULT_SPEC = ModelSpec()  #: The paper's model: one mode, eqs. (1)-(2), the stretching cubic, clamped-free.
-
-
-def generalized_eigvalsh(k: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """Eigenvalues of ``K v = lambda M v`` (``M`` SPD), ascending, for stacks ``(..., N, N)``.
-
-    Reduced to a standard symmetric problem with the Cholesky factor of ``M``
-    (``L^-1 K L^-T``), which numpy solves batched.
-
-    Parameters
-    ----------
-    k, m : numpy.ndarray
-        ``(..., N, N)`` symmetric ``K`` and symmetric positive definite ``M``.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(..., N)`` eigenvalues.
-    """
-    chol = np.linalg.cholesky(m)
-    a = np.linalg.solve(chol, k)
-    a = np.linalg.solve(chol, np.swapaxes(a, -1, -2))
-    return np.linalg.eigvalsh(0.5 * (a + np.swapaxes(a, -1, -2)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,6 +206,27 @@ class HubBeamModel(Batched):
             )
 
     @cached_property
+    def damping(self) -> np.ndarray:
+        """``(..., N, N)`` modal damping matrix D [N s/m]: the flexible rows of eq. (4) gain ``-D qdot_f``.
+
+        ``D = 2 zeta diag(sqrt(K_ii M_ff,ii))`` with zeta = ``device.damping_ratio``, K the linear
+        stiffness and M_ff the flexible block of the mass matrix at q = 0 (hub locked). This is exact
+        modal damping (each locked-hub mode decays as ``exp(-zeta omega_i t)``) when the assumed modes
+        are orthogonal in K and M_ff (the uniform clamped-free beam in its own modes); otherwise it is
+        the *definition* of the damping. Batches and arb balls (``np.sqrt`` calls ``.sqrt()``) too.
+        """
+        kd = np.diagonal(self.stiffness, axis1=-2, axis2=-1)
+        md = np.diagonal(self.mass_matrix[..., :-1, :-1], axis1=-2, axis2=-1)
+        zeta = np.asarray(self.device.damping_ratio)[..., None]
+        diag = 2.0 * zeta * np.sqrt(kd * md)
+        return frozen(diag[..., :, None] * np.eye(self.n_modes))
+
+    @property
+    def damped(self) -> bool:
+        """Whether a beam mode is damped (``device.damping_ratio`` nonzero for some device)."""
+        return bool(np.any(np.asarray(self.device.damping_ratio) != 0.0))
+
+    @cached_property
     def cubic_coefficients(self) -> np.ndarray:
         """``(N, N, N, N)`` tensor C = 4 Q: the cubic elastic force is ``C(q, q, q)`` [N/m^3]."""
         return frozen(4.0 * self.quartic)
@@ -380,6 +380,7 @@ class HubBeamModel(Batched):
             "n_modes": self.n_modes,
             "mass_matrix": self.mass_matrix.tolist(),
             "stiffness": self.stiffness.tolist(),
+            "damping": self.damping.tolist(),
             "cubic": self.cubic_coefficients.tolist(),
             "quartic_energy": self.quartic.tolist(),
             "frequencies_locked_rad_s": self.frequencies_locked.tolist(),
