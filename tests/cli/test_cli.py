@@ -94,6 +94,13 @@ def test_design_json(run, model):
     assert code == 0, err
     d = json.loads(out)
     assert d["valid"] is True
+    from microbeam.control.lagrangian import design_controlled_lagrangian
+    from microbeam.control.margins import stability_margins
+    from microbeam.model.plant import Plant
+
+    want = stability_margins(Plant.from_model(model), design_controlled_lagrangian(model, DEFAULT_GAINS))
+    assert d["margins"]["disk_margin"] == pytest.approx(want.disk_margin, rel=1e-12)
+    assert d["margins"]["gain_margin"] == pytest.approx(0.717, abs=5e-4)  # docs/margins.md
     chk = check_gains(model, DEFAULT_GAINS)
     assert [c["name"] for c in d["conditions"]] == [c.name for c in chk.conditions]
     for c, ref in zip(d["conditions"], chk.conditions, strict=True):

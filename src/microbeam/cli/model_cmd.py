@@ -151,10 +151,16 @@ def design_cmd(
         chk = check_gains(model, gains)
     else:
         chk = check_nmode_gains(model, gains)
-    lin = linearize(model, design_law(model, gains, check=False))
+    law = design_law(model, gains, check=False)
+    lin = linearize(model, law)
     out = chk.to_dict()
     out["gains_si"] = gains.to_si(model).to_dict()
     out["closed_loop_eigenvalues"] = lin.eigenvalues
+    from microbeam.control.margins import stability_margins
+    from microbeam.model.plant import Plant
+
+    margins = stability_margins(Plant.from_model(model), law)  # at the plant input, continuous
+    out["margins"] = margins.to_dict()
     if as_json:
         print_json(out)
     else:
@@ -174,6 +180,12 @@ def design_cmd(
         say(f"U-hat strictly convex for {lo:.4g} m < q_f < {hi:.4g} m (-3 K2 q_f^2 kept)")
         say("Nominal closed-loop eigenvalues [1/s]: "
             + ", ".join(f"{v.real:.5g}{v.imag:+.5g}j" for v in lin.eigenvalues))
+        m = margins
+        g = m.gain_margin  # NaN when the loop is unstable
+        db = 20 * math.log10(g) if g > 0 else (-math.inf if g == 0 else math.nan)
+        say(f"Margins at the plant input (continuous, docs/margins.md): gain {m.gain_margin:.3g} "
+            f"({db:.3g} dB), phase {m.phase_margin_deg:.3g} deg, disk {m.disk_margin:.3g}, "
+            f"delay {m.delay_margin_s:.3g} s")
     if not chk.valid:
         raise CliExitError(3, "invalid gains, violated conditions:\n" + "\n".join(
             f"  {c.equation} {c.expression}: value {c.value:.4g} {c.unit} ({c.hint})"
