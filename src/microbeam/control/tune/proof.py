@@ -95,9 +95,9 @@ def prove_design(plant: Plant, controller: Controller, uncertainty: UncertaintyS
     uncertainty : UncertaintySet
         The certified set of relative changes (eq. 28).
     objective : TuneObjective
-        Its ``sample_rate_hz`` [Hz] (the rate the design runs at) selects the sampled loop alone,
-        proved at that rate with the delay ``delay_samples / sample_rate_hz`` [s]; otherwise the
-        continuous loop is proved, and the sampled loop too at ``max_sample_rate`` when given.
+        The continuous loop is always proved; the sampled loop too, with the delay
+        ``delay_samples / rate`` [s], at ``sample_rate_hz`` (the rate the design runs at) or else at
+        ``max_sample_rate`` when given.
     max_boxes : int
         Most sub-boxes enclosed for each loop (>= 1); what is left is undecided.
 
@@ -114,9 +114,9 @@ def prove_design(plant: Plant, controller: Controller, uncertainty: UncertaintyS
     check_proof_boxes(max_boxes)
     t0 = time.perf_counter()
     runs = [("continuous", None, None)]
-    if objective.sample_rate_hz is not None:  # the loop it will drive, only
+    if objective.sample_rate_hz is not None:  # the loop it will drive
         rate = float(objective.sample_rate_hz)
-        runs = [("sampled", rate, float(objective.delay_samples) / rate)]
+        runs.append(("sampled", rate, float(objective.delay_samples) / rate))
     elif objective.max_sample_rate is not None:
         rate = float(objective.max_sample_rate)
         runs.append(("sampled", rate, float(objective.delay_samples) / rate))
