@@ -1,7 +1,7 @@
 """A general static state feedback ``tau = kq.(q - q_ref) + kv.qdot`` (the robust design's law).
 
 The package's controllers are static state feedback laws (eq. 15 linearised, LQR, PD). A design
-found by a minimax search over the gains themselves (:mod:`microbeam.study.robust`) needs a
+found by a minimax search over the gains themselves (:mod:`microbeam.control.robust`) needs a
 controller that carries arbitrary gains: :class:`StateFeedback`, with the interface of the other
 baselines (``tau``, ``energy``, ``feedback_law``, ``describe``), so it is simulated, linearised,
 sampled and certified on any plant by the same code as every other design. Its ``energy`` is the

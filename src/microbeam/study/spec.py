@@ -57,7 +57,7 @@ from microbeam.model.spec import ModelSpec
 __all__ = ["DESIGNS", "StudySpec", "load_study", "study_from_dict"]
 
 #: The designs a study can compare: the paper's defaults, the tuned CL, LQR at the torque budget
-#: and the robust static state feedback (:mod:`microbeam.study.robust`).
+#: and the robust static state feedback (:mod:`microbeam.control.robust`).
 DESIGNS: tuple[str, ...] = ("paper", "tuned", "lqr", "robust")
 
 _SECTIONS = {"device", "model", "uncertainty", "hardware", "initial", "design"}
