@@ -176,6 +176,7 @@ ADDED_KEYS: dict[str, str] = {
     "tip_mass": "issue 11: device parameter, default 0",
     "damping_ratio": "issue 20: device parameter (modal structural damping ratio zeta), default 0: undamped",
     "damping": "issue 20: model reports its modal damping matrix D [N s/m] (zeros when undamped)",
+    "margins": "issue 20: design reports gain, phase, disk and delay margins at the plant input",
     "design_nonlinearity": "issue 11: simulate reports the cubic the controller was designed with",
     "plant": "issue 11: reproduce names the plant it judged the controller on (kinetics x nonlinearity)",
     "t_stop_s": "issue 10: simulate reports where the integrator stopped beside the last saved sample",

@@ -195,7 +195,11 @@ def loop_margins(a: np.ndarray, b: np.ndarray, k: np.ndarray, *, sampled: bool =
         w = np.atleast_1d(np.asarray(w, dtype=float))
         z = np.expm1(1j * w) if sampled else 1j * w
         rhs = np.broadcast_to(b, (w.size, n))[..., None]
-        sol = np.linalg.solve(z[:, None, None] * np.eye(n) - shifted, rhs)
+        try:
+            sol = np.linalg.solve(z[:, None, None] * np.eye(n) - shifted, rhs)
+        except np.linalg.LinAlgError:  # w on an open-loop pole (an undamped mode): |L| is infinite there
+            return np.full(w.size, complex(math.inf, math.inf)) if w.size == 1 else np.array(
+                [ret(x)[0] for x in w])
         return -(sol[..., 0] @ k)
 
     w = frequency_grid(a, b, k, sampled)

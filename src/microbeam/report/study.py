@@ -35,8 +35,9 @@ import os
 
 from microbeam import __version__
 from microbeam.display import format_value
-from microbeam.errors import ParameterError
+from microbeam.errors import ConfigError, ParameterError
 from microbeam.figures.study import COMPARISON_CRITERIA, json_number
+from microbeam.integrate.status import Status
 from microbeam.io import to_jsonable
 from microbeam.model.params import Device
 from microbeam.report import html as rh
@@ -261,10 +262,18 @@ def _comparison(c: dict) -> str:
             f"{body}<ul id=\"verdicts\">{said}</ul>")
 
 
+def _succeeded(label) -> bool:
+    """Whether a run's status word is a success (an unknown word is not)."""
+    try:
+        return Status.from_label(str(label)).success
+    except ConfigError:
+        return False
+
+
 def _confirmation(conf: dict | None) -> str:
     if not conf:
         return '<p id="confirmation" class="failure">No nonlinear confirmation was run.</p>'
-    ok = bool(conf.get("converged")) and conf.get("status") == "success"
+    ok = bool(conf.get("converged")) and _succeeded(conf.get("status"))
     head = ("Confirmed: the nonlinear run approaches the set point." if ok else
             f"NOT confirmed: the nonlinear run ended with status {conf.get('status')!s}"
             f"{' (' + conf['reason'] + ')' if conf.get('reason') else ''}.")
