@@ -24,7 +24,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from microbeam.errors import ConfigError
+from microbeam.errors import ConfigError, ParameterError
 from microbeam.io import write_json_atomic
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
@@ -100,16 +100,21 @@ def _designs(spec: StudySpec, plant: Plant, model: HubBeamModel, tuned) -> dict:
     if "paper" in spec.designs:
         out["paper"] = ({"gains": DEFAULT_GAINS.to_dict()} if default_design(model) is not None
                         else {"skipped": "the paper's default gains violate eq. (26) on this device"})
-    lqr = None
+    starts = {"tuned": tuned}
     if "lqr" in spec.designs or "robust" in spec.designs:
-        lqr = lqr_at_peak_torque(plant, spec.torque_budget, model=model,
-                                 initial_deflection=spec.initial_deflection)
+        try:
+            lqr = lqr_at_peak_torque(plant, spec.torque_budget, model=model,
+                                     initial_deflection=spec.initial_deflection)
+            starts = {"lqr": lqr, **starts}
+            record = {"input_weight": float(lqr.input_weight)}
+        except ParameterError as exc:  # no LQR weight meets the budget: said, not fatal
+            record = {"skipped": str(exc)}
         if "lqr" in spec.designs:
-            out["lqr"] = {"input_weight": float(lqr.input_weight)}
+            out["lqr"] = record
     if "robust" in spec.designs:
         budget = replace(spec.hardware, tau_max=spec.torque_budget)
-        rd = design_robust_feedback(plant, model, spec.uncertainty, budget,
-                                    {"lqr": lqr, "tuned": tuned}, initial_deflection=spec.initial_deflection)
+        rd = design_robust_feedback(plant, model, spec.uncertainty, budget, starts,
+                                    initial_deflection=spec.initial_deflection)
         out["robust"] = rd.to_dict()
     return out
 
