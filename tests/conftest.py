@@ -7,7 +7,8 @@
   ``(exit code, stdout, stderr)``, ``run_json`` parses the ``--json`` output,
   ``one_line_error`` / ``cli_error`` check the one-line error contract of the CLI;
 * files: ``write_file`` writes a (TOML) text into the test's temporary directory,
-  ``small_grid_spec`` (``small_grid_spec_text``) is the 10-sample grid sweep the sweep-CLI tests run;
+  ``small_grid_spec`` (``small_grid_spec_text``) is the 10-sample grid sweep the sweep-CLI tests run,
+  ``small_study_text`` the small study of the study-CLI and CF-attribute tests;
 * the section-5 reproduction, run once per session (``reproduction``, ``reproduction_result``)
   for the tests of :mod:`microbeam.paper.reproduce` and the behaviour-snapshot comparison.
 """
@@ -188,3 +189,32 @@ def reproduction(reproduction_result) -> tuple[Path, dict]:
     """``(out, summary)`` of the section-5 reproduction (``microbeam reproduce --out out --json``)."""
     out, summary, _ = reproduction_result
     return out, summary
+
+
+#: A small study (docs/study.md): two modes, a coarse search and the tuned design against LQR.
+SMALL_STUDY = """
+[model]
+modes = 2
+
+[uncertainty]
+length = [-0.1, 0.1]
+
+[hardware]
+tau_max = "100 pN*m"
+sample_rate = "2 MHz"
+delay_samples = 1
+
+[design]
+designs = ["tuned", "lqr"]
+restarts = 1
+maxiter = 4
+proof_boxes = 64
+horizon_periods = 5
+grid = 9
+"""
+
+
+@pytest.fixture(scope="session")
+def small_study_text() -> str:
+    """:data:`SMALL_STUDY`: the study file of the study CLI and CF-attribute tests."""
+    return SMALL_STUDY

@@ -27,24 +27,6 @@ WRITERS = {
               ["st/confirmation-tuned.nc", "st/confirmation-lqr.nc"]),
 }
 
-#: A small study (the saturated runs of two designs are its datasets).
-STUDY = """
-[model]
-modes = 2
-[uncertainty]
-length = [-0.1, 0.1]
-[hardware]
-tau_max = "100 pN*m"
-sample_rate = "2 MHz"
-delay_samples = 1
-[design]
-designs = ["tuned", "lqr"]
-restarts = 1
-maxiter = 3
-proof_boxes = 32
-horizon_periods = 3
-grid = 5
-"""
 
 #: Added to the suite's small grid sweep: coarse states and a device dimension (their variables too).
 SPEC_EXTRA = """
@@ -82,12 +64,12 @@ def test_every_writing_command_is_covered():
 
 @pytest.mark.parametrize("command", [pytest.param(c, marks=pytest.mark.slow) if c == "study" else c
                                      for c, (args, _) in WRITERS.items() if args])
-def test_command_outputs_carry_cf_attributes(command, run, tmp_path, small_grid_spec_text):
+def test_command_outputs_carry_cf_attributes(command, run, tmp_path, small_grid_spec_text, small_study_text):
     args, files = WRITERS[command]
     spec = tmp_path / "spec.toml"
     spec.write_text(small_grid_spec_text + SPEC_EXTRA)
     study = tmp_path / "study.toml"
-    study.write_text(STUDY)
+    study.write_text(small_study_text)
     code, _, err = run(*(a.format(d=tmp_path, spec=spec, study=study) for a in args))
     assert code in ((0, 3, 4) if command == "study" else (0,)), err  # a study's verdict is its status
     for f in files:

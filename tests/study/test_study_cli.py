@@ -19,27 +19,6 @@ pytestmark = pytest.mark.slow  # whole studies in real processes (.ci/run runs t
 CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())"]
 ENV = dict(os.environ, NUMBA_NUM_THREADS="1")
 
-#: A small study: two modes, a coarse search; the same chain as the examples.
-SMALL = """
-[model]
-modes = 2
-
-[uncertainty]
-length = [-0.1, 0.1]
-
-[hardware]
-tau_max = "100 pN*m"
-sample_rate = "2 MHz"
-delay_samples = 1
-
-[design]
-designs = ["tuned", "lqr"]
-restarts = 1
-maxiter = 4
-proof_boxes = 64
-horizon_periods = 5
-grid = 9
-"""
 
 
 def _study(path: Path, out: Path, *extra: str, **kw) -> subprocess.CompletedProcess:
@@ -48,10 +27,10 @@ def _study(path: Path, out: Path, *extra: str, **kw) -> subprocess.CompletedProc
 
 
 @pytest.fixture(scope="module")
-def done(tmp_path_factory) -> tuple[Path, Path, subprocess.CompletedProcess]:
+def done(tmp_path_factory, small_study_text) -> tuple[Path, Path, subprocess.CompletedProcess]:
     tmp = tmp_path_factory.mktemp("study")
     spec = tmp / "small.toml"
-    spec.write_text(SMALL)
+    spec.write_text(small_study_text)
     r = _study(spec, tmp / "out", "--json")
     return spec, tmp / "out", r
 
@@ -88,10 +67,10 @@ def test_a_second_run_continues_from_every_stage(done) -> None:
     assert again["gains"] == before["gains"] and again["comparison"] == before["comparison"]
 
 
-def test_a_changed_study_is_refused_in_the_same_directory(done, tmp_path) -> None:
+def test_a_changed_study_is_refused_in_the_same_directory(done, tmp_path, small_study_text) -> None:
     _, out, _ = done
     other = tmp_path / "other.toml"
-    other.write_text(SMALL.replace("delay_samples = 1", "delay_samples = 2"))
+    other.write_text(small_study_text.replace("delay_samples = 1", "delay_samples = 2"))
     r = _study(other, out)
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "belongs to another study" in r.stderr and "--restart" in r.stderr
@@ -101,9 +80,9 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_ctrl_c_keeps_the_finished_stages_and_the_next_run_goes_on(tmp_path) -> None:
+def test_ctrl_c_keeps_the_finished_stages_and_the_next_run_goes_on(tmp_path, small_study_text) -> None:
     spec = tmp_path / "small.toml"
-    spec.write_text(SMALL)
+    spec.write_text(small_study_text)
     out = tmp_path / "out"
     proc = subprocess.Popen([*CLI, "study", str(spec), "--out", str(out), "--no-progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,

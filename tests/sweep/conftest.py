@@ -32,3 +32,14 @@ def interruptible_spec(tmp_path):
     p = tmp_path / "kill.toml"
     p.write_text(INTERRUPTIBLE_SPEC)
     return p
+
+
+@pytest.fixture
+def store(tmp_path, small_grid_spec):
+    """A complete store of the 10-sample grid (3 chunks), written by a real process."""
+    from sweep_cli import sweep
+
+    path = tmp_path / "s.zarr"
+    r = sweep(small_grid_spec, "--store", path)
+    assert r.returncode == 0, r.stderr
+    return path

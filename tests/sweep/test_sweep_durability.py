@@ -21,47 +21,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 import xarray as xr
+from sweep_cli import CLI, ENV, alter, assert_matches_fresh_evaluation, commit_mtimes, sweep
 
-from microbeam.sweep.evaluate import evaluate_chunk
 from microbeam.sweep.outputs import output_variables
 from microbeam.sweep.spec.reader import load_spec
-
-CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())"]
-ENV = dict(os.environ, NUMBA_NUM_THREADS="1")
-
-
-def sweep(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([*CLI, "sweep", *map(str, args), "--no-progress"], capture_output=True, text=True,
-                          env=ENV)
-
-
-@pytest.fixture
-def store(tmp_path, small_grid_spec) -> Path:
-    """A complete store of the 10-sample grid (3 chunks), written by a real process."""
-    path = tmp_path / "s.zarr"
-    r = sweep(small_grid_spec, "--store", path)
-    assert r.returncode == 0, r.stderr
-    return path
-
-
-def commit_mtimes(store: Path) -> dict[int, int]:
-    d = store / "chunk_commits" / "c"
-    return {int(f.name): f.stat().st_mtime_ns for f in d.iterdir()} if d.is_dir() else {}
-
-
-def assert_matches_fresh_evaluation(store: Path, spec_path: Path) -> None:
-    spec = load_spec(spec_path)
-    ds = xr.open_zarr(store)
-    assert ds.attrs["complete"] == 1
-    np.testing.assert_array_equal(ds["chunk_commits"].values, np.ones(spec.n_chunks))
-    for i in range(spec.n_chunks):
-        ref = evaluate_chunk(spec, i)
-        for name in output_variables(spec):
-            np.testing.assert_array_equal(ds[name].values[ref.start:ref.stop], ref.outputs[name],
-                                          err_msg=f"{name}, chunk {i}")
 
 
 def _empty(f: Path) -> None:
@@ -74,12 +39,6 @@ def _delete(f: Path) -> None:
 
 def _truncate(f: Path) -> None:
     f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
-
-
-def _alter(f: Path) -> None:
-    b = bytearray(f.read_bytes())
-    b[len(b) // 2] ^= 0xFF
-    f.write_bytes(bytes(b))
 
 
 def test_damaged_chunks_are_recomputed_and_reported(store, small_grid_spec) -> None:
@@ -102,8 +61,8 @@ def test_damaged_chunks_are_recomputed_and_reported(store, small_grid_spec) -> N
 
 
 @pytest.mark.parametrize(("rel", "damage", "chunk"), [("x_final/c/0/0", _truncate, 0),
-                                                      ("energy_ratio/c/0", _alter, 0),
-                                                      ("status/c/1", _alter, 1)],
+                                                      ("energy_ratio/c/0", alter, 0),
+                                                      ("status/c/1", alter, 1)],
                          ids=["truncated", "altered", "altered-status"])
 def test_truncated_or_altered_chunk_is_recomputed_alone(tmp_path, small_grid_spec, rel, damage, chunk):
     from microbeam.sweep.runner import run_sweep

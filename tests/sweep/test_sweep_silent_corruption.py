@@ -9,58 +9,10 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import xarray as xr
-
-from microbeam.sweep.evaluate import evaluate_chunk
-from microbeam.sweep.outputs import output_variables
-from microbeam.sweep.spec.reader import load_spec
-
-CLI = [sys.executable, "-c", "import sys; from microbeam.cli import main; sys.exit(main())"]
-ENV = dict(os.environ, NUMBA_NUM_THREADS="1")
-
-
-def sweep(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([*CLI, "sweep", *map(str, args), "--no-progress"], capture_output=True, text=True,
-                          env=ENV)
-
-
-@pytest.fixture
-def store(tmp_path, small_grid_spec) -> Path:
-    """A complete store of the 10-sample grid (3 chunks), written by a real process."""
-    path = tmp_path / "s.zarr"
-    r = sweep(small_grid_spec, "--store", path)
-    assert r.returncode == 0, r.stderr
-    return path
-
-
-def commit_mtimes(store: Path) -> dict[int, int]:
-    d = store / "chunk_commits" / "c"
-    return {int(f.name): f.stat().st_mtime_ns for f in d.iterdir()} if d.is_dir() else {}
-
-
-def _alter(f: Path) -> None:
-    b = bytearray(f.read_bytes())
-    b[len(b) // 2] ^= 0xFF
-    f.write_bytes(bytes(b))
-
-
-def assert_matches_fresh_evaluation(store: Path, spec_path: Path) -> None:
-    spec = load_spec(spec_path)
-    with xr.open_zarr(store) as ds:
-        assert ds.attrs["complete"] == 1
-        np.testing.assert_array_equal(ds["chunk_commits"].values, np.ones(spec.n_chunks))
-        for i in range(spec.n_chunks):
-            ref = evaluate_chunk(spec, i)
-            for name in output_variables(spec):
-                np.testing.assert_array_equal(ds[name].values[ref.start:ref.stop], ref.outputs[name],
-                                              err_msg=f"{name}, chunk {i}")
+from sweep_cli import alter, assert_matches_fresh_evaluation, commit_mtimes, sweep
 
 
 @pytest.mark.parametrize("rel", ["abar2/c/1", "sample/c/2"])
@@ -69,7 +21,7 @@ def test_a_flipped_bit_in_an_input_chunk_is_rewritten_and_its_chunk_recomputed(s
     chunk = int(rel.rsplit("/", 1)[1])
     name = rel.split("/")[0]
     before = commit_mtimes(store)
-    _alter(store / rel)
+    alter(store / rel)
     r = sweep(small_grid_spec, "--store", store, "--resume")
     assert r.returncode == 0, r.stderr
     assert f"repaired: chunk {chunk}: input(s) {name} differ from the spec (a damaged chunk file); rewrote " \
@@ -123,7 +75,7 @@ def test_a_garbage_commit_record_is_not_a_commit(store, small_grid_spec, garbage
 
 def test_a_garbage_commit_record_of_a_damaged_chunk_is_recomputed(store, small_grid_spec) -> None:
     (store / "chunk_commits" / "c" / "0").write_bytes(b"\x05")
-    _alter(store / "energy_ratio" / "c" / "0")
+    alter(store / "energy_ratio" / "c" / "0")
     r = sweep(small_grid_spec, "--store", store, "--resume")
     assert r.returncode == 0, r.stderr
     assert "repaired: chunk 0: its commit record held the invalid value 5 (not 0 or 1); recomputed it." \
