@@ -4,7 +4,10 @@ Runs ``sphinx-build -W --keep-going -n -b html docs <out>`` (default ``docs/_bui
 warnings are errors, every cross-reference must resolve, every tutorial is executed (a failing
 cell fails the build) and the site extension checks every local link and anchor. Prints the
 build time, the number of pages and the executed notebooks and code cells (``build-stats.json``).
-Exit status: that of sphinx-build.
+Then every page is opened in headless Chromium with the network blocked (``_ext/site_browser.py``:
+no console error, no request off the disk, no formula left as TeX, no equation over its number or
+wider than its column, every image decoded); ``--no-browser-check`` leaves that out.
+Exit status: that of sphinx-build, else 1 when a page fails the browser check.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=DOCS / "_build" / "html", help="output directory")
     ap.add_argument("--clean", action="store_true", help="remove the output and doctrees first")
+    ap.add_argument("--no-browser-check", action="store_true",
+                    help="do not open the built pages in headless Chromium")
     a = ap.parse_args(argv)
     doctrees = a.out.parent / "doctrees"
     if a.clean:
@@ -42,7 +47,24 @@ def main(argv: list[str] | None = None) -> int:
               f"code cells -> {a.out / 'index.html'}")
     else:
         print(f"docs: build FAILED (exit {code}) after {seconds:.0f} s", file=sys.stderr)
-    return code
+    if code != 0 or a.no_browser_check:
+        return code
+    return _browser_check(a.out)
+
+
+def _browser_check(htmldir: Path) -> int:
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        import site_browser
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    start = time.perf_counter()
+    problems, n = site_browser.check_site(htmldir, progress=True)
+    for p in problems:
+        print(f"docs: {p}", file=sys.stderr)
+    print(f"docs: browser check of {n} pages, network blocked, in {time.perf_counter() - start:.0f} s: "
+          f"{'no problem' if not problems else f'{len(problems)} problems (FAILED)'}")
+    return 1 if problems else 0
 
 
 if __name__ == "__main__":

@@ -104,7 +104,10 @@ html_title = f"microbeam {release}"
 _MATHJAX_SPEC = importlib.util.find_spec("sphinx-mathjax-offline")
 if _MATHJAX_SPEC is None or not _MATHJAX_SPEC.submodule_search_locations:
     raise RuntimeError("the docs need the bundled MathJax: pip install 'sphinx-mathjax-offline>=0.0.2'")
-html_static_path = [str(Path(next(iter(_MATHJAX_SPEC.submodule_search_locations))) / "static")]
+html_static_path = [str(Path(next(iter(_MATHJAX_SPEC.submodule_search_locations))) / "static"),
+                    str(HERE / "_static")]
+# equation numbers beside their formulas, never over them; wide formulas scroll in their column
+html_css_files = ["microbeam.css"]
 mathjax_path = "mathjax/tex-chtml.js"
 html_last_updated_fmt = None
 html_show_sourcelink = False
