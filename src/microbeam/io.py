@@ -44,7 +44,13 @@ import numpy as np
 from microbeam.docstrings import filldoc
 from microbeam.errors import OutputPathError
 
+#: The CF version every file the package writes declares in its ``Conventions`` attribute (the
+#: NetCDF files of the commands and the sweep store). 1.8 is the newest version the reference
+#: checker (``cfchecks`` 4.1) validates; the tests run it on every kind of file.
+CF_CONVENTIONS = "CF-1.8"
+
 __all__ = [
+    "CF_CONVENTIONS",
     "atomic_path",
     "check_output_dir",
     "check_output_file",
@@ -333,7 +339,7 @@ def write_json_atomic(obj, path: str | os.PathLike) -> None:
 
 
 def write_netcdf_atomic(ds, path: str | os.PathLike) -> None:
-    """Write an :class:`xarray.Dataset` to NetCDF atomically.
+    """Write an :class:`xarray.Dataset` to NetCDF atomically, declaring :data:`CF_CONVENTIONS`.
 
     Parameters
     ----------
@@ -352,6 +358,12 @@ def write_netcdf_atomic(ds, path: str | os.PathLike) -> None:
     dest = Path(path)
     parent = dest.parent if str(dest.parent) else Path(".")
     make_dirs_durable(parent)
+    if "Conventions" not in ds.attrs:
+        ds = ds.assign_attrs(Conventions=CF_CONVENTIONS)
+    ds = ds.copy(deep=False)
+    for var in (*ds.coords.values(), *ds.data_vars.values()):
+        if var.dtype.kind in "US" and "dtype" not in var.encoding:
+            var.encoding["dtype"] = "S1"  # CF text: a char array, not netCDF-4's variable-length string
     need, free = int(ds.nbytes), shutil.disk_usage(parent).free
     if need > free:
         raise OSError(errno.ENOSPC, f"no space left on the device for {str(dest)!r} (about {need} bytes "

@@ -34,7 +34,7 @@ def test_the_store_is_cf_and_converts_to_netcdf(tmp_path) -> None:
     store = tmp_path / "cf.zarr"
     assert runner.run_sweep(spec, store, progress=False).complete
     with xr.open_zarr(store) as ds:
-        assert ds.attrs["Conventions"] == "CF-1.10"
+        assert ds.attrs["Conventions"] == "CF-1.8"
         labels = state_labels(spec.n_modes)
         assert ds["state"].values.tolist() == list(range(len(labels)))
         assert ds["state"].attrs["flag_meanings"].split() == labels
@@ -51,4 +51,4 @@ def test_the_store_is_cf_and_converts_to_netcdf(tmp_path) -> None:
             for name in ("status", "q_f_peak", "x_final", "x_coarse", "abar2", "state"):
                 np.testing.assert_array_equal(back[name].values, ds[name].values, err_msg=name)
             assert back["status"].attrs["flag_meanings"] == ds["status"].attrs["flag_meanings"]
-            assert back.attrs["Conventions"] == "CF-1.10"
+            assert back.attrs["Conventions"] == "CF-1.8"

@@ -60,8 +60,8 @@ def output_variables(spec: SweepSpec) -> dict[str, dict[str, Any]]:
 
     out = {
         "evaluated_index": var("int64", "1", "index of the sample these results were computed for"),
-        "status": var(
-            "int8",
+        "status": var(  # int64: CF wants flag_values of the variable's type, and JSON attributes
+            "int64",    # (Zarr) come back as int64 when a store is converted to NetCDF
             "1",
             Status.describe_codes(),
             fill=int(Status.NOT_COMPUTED),

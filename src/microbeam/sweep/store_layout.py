@@ -18,6 +18,7 @@ import zarr
 from microbeam import __version__
 from microbeam.errors import ConfigError
 from microbeam.integrate.status import Status
+from microbeam.io import CF_CONVENTIONS
 from microbeam.sweep.outputs import output_variables, state_labels
 from microbeam.sweep.spec.reader import SweepSpec
 
@@ -95,7 +96,7 @@ def root_attributes(spec: SweepSpec) -> dict[str, Any]:
         "n_samples": spec.n_samples,
         "chunk_size": spec.chunk_size,
         "n_chunks": spec.n_chunks,
-        "Conventions": "CF-1.10",
+        "Conventions": CF_CONVENTIONS,
         "state_labels": state_labels(spec.n_modes),
         # a JSON string, not a dict: netCDF attributes are strings, numbers or arrays (to_netcdf)
         "status_codes": json.dumps({str(code): label for code, label in Status.labels().items()}),
@@ -216,7 +217,7 @@ def initialise_store(path: Path, spec: SweepSpec) -> None:
         )
     labels = state_labels(spec.n_modes)
     state = arr("state", "int64", -1, ("state",), (len(labels),), (len(labels),), {
-        "long_name": "index of the plant state (the last axis of x_final and x_coarse)",
+        "long_name": "index of the plant state (the last axis of x_final and x_coarse)", "units": "1",
         "flag_values": list(range(len(labels))), "flag_meanings": " ".join(labels),
         "state_units": " ".join(state_units(spec.n_modes))})
     state[:] = np.arange(len(labels), dtype=np.int64)
