@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import tomllib
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +16,8 @@ from microbeam.control.gains import DEFAULT_GAINS
 from microbeam.control.gains_file import load_gains_file
 from microbeam.errors import ConfigError, MicrobeamError
 from microbeam.integrate.options import DEFAULT_OPTIONS, SolverOptions
-from microbeam.model.params import PARAMETER_NAMES, TABLE1, Device
-from microbeam.model.spec import Clamp, Kinetics, ModelSpec, Nonlinearity, Theory
+from microbeam.model.params import PARAMETER_NAMES
+from microbeam.sweep.spec.base import device_nominal_keys, read_base
 from microbeam.sweep.spec.dimension import Dimension, check_target, delta_check, gain_check, parse_dimension
 from microbeam.sweep.spec.schema import (
     DEFAULT_SWEEP_METHOD,
@@ -36,21 +35,20 @@ _MAX_SAMPLES = 10**10
 _MAX_CHUNK = 10**6
 _MAX_COARSE = 100_000
 _MAX_MODES = 20
-_SECTIONS = ("sweep", "plant", "nominal", "horizon", "solver", "gains", "device", "initial")
-_SECTION_KEYS: dict[str, tuple[str, ...]] = {
-    "sweep": ("design", "samples", "seed", "chunk_size"),
+_SECTIONS = ("sweep", "model", "plant", "nominal", "horizon", "solver", "gains", "device", "initial")
+_SECTION_KEYS: dict[str, tuple[str, ...]] = {  # [model] and [nominal]: the scenario reader's keys (base.py)
+    "sweep": ("design", "samples", "seed", "chunk_size", "scenario"),
     "plant": ("modes", "n_modes", "theory", "kinetics", "nonlinearity", "clamp"),
     "horizon": ("t_end", "periods"),
     "solver": ("rtol", "atol", "settling_band", "coarse_points", "max_steps", "bound", "method",
                "steps_per_period", "device"),
     "gains": (*GAIN_NAMES, "file"),
-    "device": ("target", *PARAMETER_NAMES),
+    "device": ("target", *PARAMETER_NAMES, "quality_factor"),
     "initial": INITIAL_NAMES,
 }
 _DEFAULT_GAINS = dict(
     zip(GAIN_NAMES, (*DEFAULT_GAINS.abar, DEFAULT_GAINS.epsbar, DEFAULT_GAINS.omegabar), strict=True)
 )  # the defaults of a [gains] table
-_PLANT = ModelSpec()  # the defaults of a [plant] table
 _INITIAL_UNITS = {"q_f0": "m", "q_theta0": "rad"}
 _DEFAULT_INITIAL = {"q_f0": 1e-7, "q_theta0": 0.0}
 
@@ -177,29 +175,7 @@ def _parse(data: dict[str, Any], source: str, text: str, base_dir: Path | None) 
         "give the samples per committed chunk, e.g. 1000",
     )
 
-    pl = tables["plant"]
-    if "n_modes" in pl:
-        if "modes" in pl:
-            fail("plant.modes and plant.n_modes both give the number of modes; keep plant.modes.")
-        warnings.warn(f"{source}: plant.n_modes is the old name of plant.modes (the scenario's key); "
-                      f"write modes = {pl['n_modes']!r}.", DeprecationWarning, stacklevel=4)
-    key = "plant.n_modes" if "n_modes" in pl else "plant.modes"
-    n_modes = read_integer(
-        key,
-        pl.get("n_modes", pl.get("modes", 1)),
-        1,
-        _MAX_MODES,
-        "give the number of plant modes N (the controller uses mode 1)",
-    )
-    choices = {}
-    for name, kind in (("theory", Theory), ("kinetics", Kinetics), ("nonlinearity", Nonlinearity),
-                       ("clamp", Clamp)):
-        try:
-            choices[name] = kind.parse(pl.get(name, getattr(_PLANT, name)), f"plant.{name}")
-        except MicrobeamError as exc:
-            fail(str(exc))
-
-    nominal = _nominal(data.get("nominal", {}))
+    plant, nominal = read_base(data, sw.get("scenario"), base_dir, source)
 
     hz = tables["horizon"]
     given = [k for k in ("t_end", "periods") if k in hz]
@@ -259,13 +235,15 @@ def _parse(data: dict[str, Any], source: str, text: str, base_dir: Path | None) 
     dv = tables["device"]
     default_target = dv.get("target", "plant")
     check_target("device", default_target)
+    nominal_keys = device_nominal_keys(dv)
     for name in PARAMETER_NAMES:
-        if name not in dv:
+        if name not in dv or name in nominal_keys:
             continue
         if getattr(nominal, name) == 0.0:
             fail(
                 f"device.{name}: the nominal {name} is 0, so a relative change p0 (1 + delta) does "
-                f"nothing; give a nonzero nominal value in [nominal] or remove device.{name}."
+                f'nothing; give a nonzero nominal value (a quantity string under [device], such as {name} = '
+                f'"1e-3", or in [nominal]) or remove device.{name}.'
             )
         dims.append(
             parse_dimension(
@@ -299,7 +277,11 @@ def _parse(data: dict[str, Any], source: str, text: str, base_dir: Path | None) 
         n_samples=n_samples,
         seed=seed,
         chunk_size=chunk_size,
-        n_modes=n_modes,
+        n_modes=plant.n_modes,
+        theory=plant.theory,
+        kinetics=plant.kinetics,
+        nonlinearity=plant.nonlinearity,
+        clamp=plant.clamp,
         nominal=nominal,
         t_end=t_end,
         periods=periods,
@@ -312,7 +294,6 @@ def _parse(data: dict[str, Any], source: str, text: str, base_dir: Path | None) 
         dimensions=tuple(dims),
         method=method,
         steps_per_period=steps,
-        **choices,
         device=device,
         source=source,
         text=text,
@@ -355,16 +336,3 @@ def _gains_file(raw: Any, base_dir: Path | None) -> dict[str, float]:
         fail(f"gains.file = {raw!r}: {exc}")
     return dict(zip(GAIN_NAMES, (*g.abar, g.epsbar, g.omegabar), strict=True))
 
-
-def _nominal(table: Any) -> Device:
-    if not isinstance(table, dict):
-        fail(f"[nominal] must be a table, got {table!r}; write it as a [nominal] section.")
-    if not table:
-        return TABLE1
-    from microbeam.model.scenario import scenario_from_dict
-
-    try:
-        return scenario_from_dict({"device": table}, source="nominal").device
-    except MicrobeamError as exc:
-        msg = str(exc).replace("nominal: ", "", 1).replace("device.", "nominal.")
-        raise SpecError(msg) from None
