@@ -120,6 +120,10 @@ CASES: list[tuple[str, list[str]]] = [
     ("map --out with a figure suffix", ["map", "--out", "m.png"]),
     ("sweep spec missing", ["sweep", "missing.toml", "--store", "a.zarr"]),
     ("sweep spec with an unknown section", ["sweep", "bad.toml", "--store", "a.zarr"]),
+    ("sweep spec with [model] and [plant]", ["sweep", "twomodels.toml", "--store", "a.zarr"]),
+    ("sweep spec giving a nominal value twice", ["sweep", "twonominal.toml", "--store", "a.zarr"]),
+    ("sweep spec whose scenario is not a path", ["sweep", "scenario3.toml", "--store", "a.zarr"]),
+    ("sweep spec naming a missing scenario file", ["sweep", "noscenario.toml", "--store", "a.zarr"]),
     ("sweep --cluster not local:N", ["sweep", "spec.toml", "--store", "a.zarr", "--cluster", "local:x"]),
     ("sweep --workers 0", ["sweep", "spec.toml", "--store", "a.zarr", "--workers", "0"]),
     ("sweep into an existing store without --resume", ["sweep", "spec.toml", "--store", "s.zarr"]),
@@ -161,6 +165,10 @@ def prepare(tmp: Path) -> Path:
     (tmp / "spec.toml").write_text(SPEC)
     (tmp / "other.toml").write_text(SPEC.replace("9.0", "8.0"))
     (tmp / "bad.toml").write_text("[gain]\nabar2 = 1\n")
+    (tmp / "twomodels.toml").write_text(SPEC + "[model]\nmodes = 2\n[plant]\nmodes = 2\n")
+    (tmp / "twonominal.toml").write_text(SPEC + '[nominal]\nlength = "450 um"\n[device]\nlength = "460 um"\n')
+    (tmp / "scenario3.toml").write_text(SPEC.replace("[sweep]\n", "[sweep]\nscenario = 3\n"))
+    (tmp / "noscenario.toml").write_text(SPEC.replace("[sweep]\n", '[sweep]\nscenario = "none.toml"\n'))
     (tmp / "kg.toml").write_text('[device]\nlength = "500 kg"\n')
     (tmp / "modes50.toml").write_text("[model]\nmodes = 50\n")
     (tmp / "gains.json").write_text(json.dumps({"abar": [1, 1.8, 1], "epsbar": 1, "omegabar": 0.2}))
