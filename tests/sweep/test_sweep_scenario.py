@@ -162,3 +162,12 @@ def test_tune_gains_out_feeds_a_full_kinetics_sweep_inline_and_through_a_scenari
         warnings.simplefilter("ignore")
         for ds in stores:
             ds.close()
+
+
+def test_the_example_sweep_takes_its_device_from_the_example_scenario(repo_root) -> None:
+    """examples/aluminium_link_sweep.toml: the scenario file is the base, the spec's [model] overrides it."""
+    spec = load_spec(repo_root / "examples" / "aluminium_link_sweep.toml")
+    assert spec.nominal == load_config(repo_root / "examples" / "aluminium_link.toml").device
+    assert spec.plant_spec == ModelSpec(2) and spec.n_samples == 6
+    out = ev.evaluate_chunk(spec, 0).outputs
+    assert np.all(out["valid_gains"])

@@ -1,23 +1,25 @@
 """Sweep specifications: a TOML file describing many closed-loop trajectories.
 
-A sweep varies some of the controller gains, some device parameters (as
-relative changes of the nominal device) and the initial condition over a
-**grid** (Cartesian product) or over **random** samples drawn with a seed, and
-integrates every sample over one horizon. The file (all sections optional
-except ``[horizon]``)::
+A sweep spec is **a scenario plus its dimensions**. A sweep varies some of the controller gains,
+some device parameters (as relative changes of the nominal device) and the initial condition over
+a **grid** (Cartesian product) or over **random** samples drawn with a seed, and integrates every
+sample over one horizon. The scenario's sections (``[device]``, ``[model]``: the file of every
+command's ``--config``) are read by the scenario reader itself
+(:mod:`microbeam.sweep.spec.base`, :func:`microbeam.model.scenario.scenario_from_dict`). The file
+(all sections optional except ``[horizon]``)::
 
     [sweep]
     design = "grid"            # "grid" or "random"
     # samples = 10000          # random only: number of samples
     # seed = 1                 # random only: seed of the PCG64 stream
     chunk_size = 1000          # samples per committed chunk of the store
+    # scenario = "device.toml" # a scenario file as the base (relative to the spec); the spec's
+                               # [model] keys and nominal [device] values override it key by key
 
-    [plant]
-    modes = 1                  # modes N of the simulated plant (old name: n_modes)
+    [model]                    # the scenario's [model] keys: the simulated plant
+    modes = 1                  # modes N of the plant (at most 20)
     theory = "paper"           # potential-energy formulation (plant and design model)
-
-    [nominal]                  # nominal device, keys and units of a scenario's [device]
-    length = "500 um"          # (left out: Table 1)
+    kinetics = "paper"         # paper (eq. 2), conventional, full (the plant)
 
     [horizon]                  # exactly one of:
     t_end = "0.6 ms"           # horizon [s], the same for every sample
@@ -39,14 +41,21 @@ except ``[horizon]``)::
     epsbar = { min = 0.5, max = 2.0, num = 4 }
     omegabar = { min = 0.05, max = 0.5, num = 4, scale = "log" }
 
-    [device]                   # relative changes p = p0 (1 + delta) of the nominal
+    [device]                   # the nominal device, and relative changes p = p0 (1 + delta) of it
+    width = "30 um"            # a quantity string (or quality_factor): the nominal value, the
+                               # scenario's keys and units (left out: the scenario's, else Table 1)
     target = "plant"           # default target: "plant" (plant only) or "both" (plant and design model)
-    length = { min = -0.1, max = 0.1, num = 5 }
+    length = { min = -0.1, max = 0.1, num = 5 }           # a table or a plain number: a change
     youngs_modulus = { value = 0.02, target = "both" }
 
     [initial]
     q_f0 = "1e-7 m"            # first modal coordinate [m] (the paper's initial condition)
     q_theta0 = "0 rad"         # hub angle [rad]; all velocities start at zero
+
+Older spellings, read with the same meaning and the same hash: ``[plant]`` for ``[model]`` (its
+``n_modes`` for ``modes``, with a DeprecationWarning) and ``[nominal]`` for the nominal values of
+``[device]`` (a scenario's ``[device]`` keys; plain numbers are SI there). ``[model]`` beside
+``[plant]``, or one key both in ``[nominal]`` and as a nominal value of ``[device]``, is an error.
 
 Every varied quantity is a **dimension**. A dimension is a fixed value (a
 number, or a quantity string with units for ``q_f0``, ``q_theta0``), or a
@@ -71,7 +80,8 @@ naming the key, the value, the rule and the fix.
 This module is the public face of the sweep spec; the code lives in
 :mod:`~microbeam.sweep.spec.schema` (:class:`SweepSpec`, the constants and the
 canonical form), :mod:`~microbeam.sweep.spec.parse` (reading and validating a
-file), :mod:`~microbeam.sweep.spec.dimension` (one dimension) and
+file), :mod:`~microbeam.sweep.spec.base` (the scenario part: plant model and nominal device),
+:mod:`~microbeam.sweep.spec.dimension` (one dimension) and
 :mod:`~microbeam.sweep.spec.values` (checks of single values).
 """
 
