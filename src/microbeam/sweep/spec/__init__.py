@@ -2,7 +2,7 @@
 
 * :mod:`~microbeam.sweep.spec.reader` - the file format and :func:`load_spec`;
 * :mod:`~microbeam.sweep.spec.schema` - :class:`SweepSpec` and its canonical form;
-* :mod:`~microbeam.sweep.spec.base` - the scenario part (``[model]``, the nominal device, ``[sweep] scenario``);
+* :mod:`~microbeam.sweep.spec.base` - the scenario part (``[model]``, nominal device, ``scenario``);
 * :mod:`~microbeam.sweep.spec.dimension` - one dimension;
 * :mod:`~microbeam.sweep.spec.parse` - TOML to a spec; :mod:`~microbeam.sweep.spec.values` - value checks.
 """
