@@ -39,9 +39,20 @@ _DAMPING = ("damping_ratio", "quality_factor")
 
 
 def device_nominal_keys(table: dict[str, Any]) -> dict[str, Any]:
-    """The nominal-value entries of a spec's ``[device]`` table: quantity strings of a device
-    parameter, and ``quality_factor`` (never a relative change). Tables, plain numbers and
-    ``target`` are the dimensions' (:mod:`microbeam.sweep.spec.parse`)."""
+    """The nominal-value entries of a spec's ``[device]`` table.
+
+    Parameters
+    ----------
+    table : dict
+        The ``[device]`` table as read from the TOML.
+
+    Returns
+    -------
+    dict
+        Its quantity strings of a device parameter (``length = "450 um"``) and its ``quality_factor``
+        (never a relative change). Tables, plain numbers and ``target`` are the dimensions'
+        (relative changes p = p0 (1 + delta), eq. 28; :mod:`microbeam.sweep.spec.parse`).
+    """
     return {k: v for k, v in table.items()
             if k == "quality_factor" or (k in PARAMETER_NAMES and isinstance(v, str))}
 
