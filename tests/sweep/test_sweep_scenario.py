@@ -107,6 +107,8 @@ H = "[horizon]\nperiods = 1\n"
     ("[model]\nn_modes = 2\n" + H, ["unknown key(s) ['model.n_modes']"]),
     ('[device]\nlength = "5 kg"\n' + H, ["device.length = '5 kg' has dimension"]),
     ("[device]\nquality_factor = { values = [100, 200] }\n" + H, ["device.quality_factor"]),
+    ("nominal = 3\n" + H, ["[nominal] must be a table, got 3"]),
+    ("model = 3\n" + H, ["[model] must be a table, got 3"]),
     ("[device]\ndamping_ratio = 0.1\n" + H, ["nominal damping_ratio is 0", 'damping_ratio = "1e-3"']),
 ])
 def test_new_messages_name_the_key(text: str, fragments: list[str], tmp_path) -> None:

@@ -129,11 +129,11 @@ def _model_table(data: dict[str, Any], source: str) -> tuple[dict[str, Any], boo
     if "model" in data and "plant" in data:
         fail("[model] and [plant] both give the plant; keep [model] ([plant] is its older spelling).")
     if "plant" not in data:
-        return data.get("model", {}), False
-    pl = data["plant"]
-    if not isinstance(pl, dict):
-        fail(f"[plant] must be a table, got {pl!r}; write it as a [model] section.")
-    pl = dict(pl)
+        model = data.get("model", {})
+        if not isinstance(model, dict):
+            fail(f"[model] must be a table, got {model!r}; write it as a [model] section.")
+        return model, False
+    pl = dict(data["plant"])  # a table: checked with its keys by the parser
     if "n_modes" in pl:
         if "modes" in pl:
             fail("plant.modes and plant.n_modes both give the number of modes; keep plant.modes.")
