@@ -96,7 +96,7 @@ def read_base(data: dict[str, Any], scenario: Any, base_dir: Path | None, source
         if old:
             msg = msg.replace("model.", "plant.")
         for key, section in origin.items():
-            msg = re.sub(rf"\bdevice\.{key}\b", f"{section}.{key}", msg)
+            msg = re.sub(rf"\bdevice\.{re.escape(key)}\b", f"{section}.{key}", msg)
         raise SpecError(msg) from None
     key = "plant.modes" if old else "model.modes"
     n_modes = read_integer(key, 1 if parsed.modes is None else parsed.modes, 1, MAX_MODES,
