@@ -14,6 +14,7 @@ __all__ = [
     "IntegrationError",
     "Interrupted",
     "MicrobeamError",
+    "ModelValidityWarning",
     "OutputPathError",
     "ParameterError",
     "StoreMismatchError",
@@ -91,6 +92,11 @@ class StoreMismatchError(ConfigError):
 class OutputPathError(ConfigError):
     """An output path cannot be written (read-only directory, a directory where a file is
     expected, an unknown file suffix, ...); raised before any work starts."""
+
+
+class ModelValidityWarning(UserWarning):
+    """A computed result lies outside the validity of the model that computed it (for example a
+    beam slope beyond :data:`microbeam.model.validity.SLOPE_LIMIT`); the result is kept, marked."""
 
 
 class Interrupted(KeyboardInterrupt):

@@ -29,6 +29,7 @@ from microbeam.integrate import HubProfile, SolverOptions, Status, run_method, s
 from microbeam.model.kinetics import kinetic_energy_at
 from microbeam.model.plant import Plant, as_plant
 from microbeam.model.spec import Kinetics, ModelSpec, Nonlinearity
+from microbeam.model.validity import check_slope
 from microbeam.scaling import Scales
 
 __all__ = ["MOTION_KINDS", "PRESCRIBED_DEFAULTS", "HubMotion", "simulate_prescribed"]
@@ -238,6 +239,7 @@ def simulate_prescribed(
         "tip_deflection_max_m": float(tip.max()) if tip.size else float("nan"),
         "tip_deflection_final_m": float(tip[-1]) if tip.size else float("nan"),
         "torque_max_N_m": float(np.abs(tau).max()) if tau.size else float("nan"),
+        **check_slope(model, q, time),
     }
     return xr.Dataset(
         data,

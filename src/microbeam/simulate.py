@@ -25,6 +25,7 @@ from microbeam.errors import ParameterError
 from microbeam.feedback import embed_coordinates
 from microbeam.integrate import METHODS, SolverOptions, run_method, state_derivatives
 from microbeam.model.plant import Plant, as_plant
+from microbeam.model.validity import check_slope
 
 if TYPE_CHECKING:  # xarray (and through it pandas, pint's and Dask's duck-array checks) loads on use
     import xarray as xr
@@ -293,6 +294,7 @@ def simulate_arrays(
         "n_accepted": run.n_accepted,
         "n_rejected": run.n_rejected,
         "n_fev": run.n_fev,
+        **check_slope(model, q, time),
     }
     coords = {"time": ("time", time, {"units": "s", "long_name": "time"}),
               "mode": ("mode", np.arange(1, p.n_modes + 1),

@@ -74,6 +74,7 @@ __all__ = [
     "THEORIES",
     "EnergyCoefficients",
     "basis_integrals",
+    "basis_parameters",
     "elastic_tensors",
     "energy_coefficients",
     "with_length_scale",
@@ -299,8 +300,30 @@ def basis_integrals(device: Device, n_modes: int, theory: str, clamp: str = "nat
     ModalIntegrals
         The integrals.
     """
+    clamp, rho = basis_parameters(device, theory, clamp)
+    return modal_integrals(n_modes) if rho is None else modal_integrals(n_modes, clamp, rho)
+
+
+def basis_parameters(device: Device, theory: str, clamp: str = "natural") -> tuple[str, float | None]:
+    """The clamp and boundary-layer parameter of the basis a clamp condition asks for.
+
+    Parameters
+    ----------
+    device : Device
+        The device (SI); for ``clamp="kong"`` one device, whose ``rho = L sqrt(c22/c33)`` sets the basis.
+    theory : str
+        Potential-energy formulation (``"strain-gradient"`` for the Kong clamp).
+    clamp : str
+        ``"natural"`` or ``"kong"``.
+
+    Returns
+    -------
+    tuple
+        ``(clamp, rho)``: the arguments of :func:`microbeam.model.basis.basis` (``rho`` None for
+        the clamped-free modes).
+    """
     if Clamp.parse(clamp) == "natural":
-        return modal_integrals(n_modes)
+        return "natural", None
     c = energy_coefficients(device, theory)
     if device.batch_shape or not np.all(np.asarray(c.c33) > 0):
         raise ParameterError(
@@ -308,4 +331,4 @@ def basis_integrals(device: Device, n_modes: int, theory: str, clamp: str = "nat
             f"with l0 or l1 > 0); got theory {theory!r}, c33 = {c.c33!r}, batch shape {device.batch_shape}. "
             "Use clamp='natural', or build the models one device at a time."
         )
-    return modal_integrals(n_modes, "kong", float(device.length * np.sqrt(c.c22 / c.c33)))
+    return "kong", float(device.length * np.sqrt(c.c22 / c.c33))
