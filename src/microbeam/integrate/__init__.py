@@ -10,8 +10,13 @@
 * :class:`HubProfile` - a prescribed hub motion;
 * :data:`METHODS` / :func:`run_method` - the methods by name (compiled and scipy references);
 * :class:`Status` - outcome codes, labels and messages shared by everything that integrates.
+
+Importing the package keys numba's on-disk cache of the kernels on all their sources
+(:mod:`~microbeam.integrate.kernel_cache`) before any kernel is defined.
 """
 
+# First: keys numba's cache of every kernel on all the sources they are compiled from.
+import microbeam.integrate.kernel_cache  # noqa: F401
 from microbeam.integrate.batched import BatchSummary, integrate_batch
 from microbeam.integrate.compile_notice import install as _install_compile_notice
 from microbeam.integrate.methods import METHODS, run_method

@@ -20,8 +20,8 @@ data and nothing else: a method added to :data:`RK_METHODS` gets its functions h
 The method is chosen at compile time by the *type* of a marker (:data:`METHOD_MARKERS`, an
 unsigned integer whose width names the method), as the right-hand-side variants are
 (:data:`~microbeam.integrate.kernel_rhs.VARIANTS`), so that each method is compiled (and
-cached) only when it is used. numba's cache does not see a change of this generated code:
-after editing a tableau, delete the ``__pycache__`` of this package.
+cached) only when it is used. The cached kernels are keyed on the bytes of this module and of the
+tableaux' (:mod:`~microbeam.integrate.kernel_cache`), so an edited tableau recompiles them.
 
 A fixed-step method (:data:`~microbeam.integrate.rk_methods.FIXED_METHODS`) gets one function,
 :func:`fixed_step` (its marker :data:`FIXED_MARKERS`): the stages through the same stage
