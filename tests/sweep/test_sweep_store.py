@@ -192,6 +192,21 @@ def test_mismatched_spec_is_refused(tmp_path, spec) -> None:
     assert SweepStore.open(path, spec).pending_chunks() == list(range(spec.n_chunks))  # untouched
 
 
+def test_a_spec_that_states_no_chunk_size_resumes_a_store_with_its_own(tmp_path, spec) -> None:
+    path = tmp_path / "c.zarr"
+    SweepStore.create(path, spec)  # chunk_size = 12, stated
+    unstated = spec_from_toml(SPEC.replace("chunk_size = 12\n", ""), source="no-chunk-size")
+    assert unstated.chunk_size != spec.chunk_size and unstated.hash != spec.hash  # the parser's default
+    st = SweepStore.open(path, unstated)
+    assert st.spec.chunk_size == 12 and st.spec.hash == spec.hash
+    other = spec_from_toml(SPEC.replace("chunk_size = 12", "chunk_size = 10"))
+    with pytest.raises(StoreMismatchError, match="chunk_size"):
+        SweepStore.open(path, other)  # a stated chunk size is the user's: a mismatch
+    built = spec_from_canonical({**spec.to_dict(), "chunk_size": 10})
+    with pytest.raises(StoreMismatchError, match="chunk_size"):
+        SweepStore.open(path, built)  # no TOML text: nothing says the size was left to the default
+
+
 def test_paths_that_are_not_stores_are_refused(tmp_path, spec) -> None:
     plain = tmp_path / "plain"
     plain.mkdir()

@@ -32,9 +32,8 @@ array metadata is restored, and each repair is reported), then recomputes exactl
 not committed and never rewrites an intact committed one (its files keep their modification times); a
 finished store holds every sample exactly once (``evaluated_index == sample``).
 
-A store is created atomically and written under an exclusive lock, so concurrent sweeps on one
-path never share it (:mod:`microbeam.sweep.store_locks`). Guarantees assume a local POSIX file
-system (atomic rename, fsync and flock honoured).
+A store is created atomically and written under an exclusive lock, so concurrent sweeps on one path
+never share it (:mod:`microbeam.sweep.store_locks`). Guarantees assume a local POSIX file system.
 """
 
 from __future__ import annotations
@@ -73,6 +72,7 @@ from microbeam.sweep.store_layout import (
     looks_like_store,
     read_store_attrs,
     spec_diff,
+    with_stored_chunk_size,
 )
 from microbeam.sweep.store_locks import make_locked_creation_dir, writer_lock
 
@@ -167,8 +167,8 @@ class SweepStore:
         path : str or PathLike
             Store directory.
         spec : SweepSpec, optional
-            The spec to resume; it must have the stored spec hash. ``None`` uses the
-            stored spec.
+            The spec to resume; it must have the stored spec hash (a spec file that states no
+            chunk size takes the store's). ``None`` uses the stored spec.
 
         Returns
         -------
@@ -185,8 +185,8 @@ class SweepStore:
         p = Path(path)
         attrs = read_store_attrs(p)
         stored = json.loads(attrs["spec_json"])
-        if spec is None:
-            spec = spec_from_canonical(stored, source=str(p), text=attrs.get("spec_text", ""))
+        spec = (spec_from_canonical(stored, source=str(p), text=attrs.get("spec_text", "")) if spec is None
+                else with_stored_chunk_size(spec, stored))  # the chunk size of a store is its own
         if spec.hash != attrs["spec_hash"]:
             diff = spec_diff(stored, spec.to_dict())
             raise StoreMismatchError(

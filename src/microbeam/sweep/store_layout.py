@@ -6,8 +6,10 @@ a new, empty store (every input written, every chunk pending).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
+import tomllib
 import warnings
 from pathlib import Path
 from typing import Any
@@ -353,3 +355,32 @@ def spec_diff(a: Any, b: Any, prefix: str = "") -> list[str]:
             out += spec_diff(a.get(k), b.get(k), f"{prefix}{k}.")
         return out
     return [] if a == b else [prefix.rstrip(".")]
+
+
+def with_stored_chunk_size(spec: SweepSpec, stored: dict[str, Any]) -> SweepSpec:
+    """``spec`` with the chunk size of the store it resumes when its TOML text states none.
+
+    The chunk size of an existing store is its own: a spec file that leaves ``[sweep] chunk_size``
+    to the default resumes a store written under another default. A spec that states a chunk size,
+    or has no TOML text (built in Python), is returned as it is (a differing size is a mismatch).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The spec given to resume the store.
+    stored : dict
+        The store's canonical spec (``spec_json`` of its attributes).
+
+    Returns
+    -------
+    SweepSpec
+        ``spec``, or a copy with ``chunk_size`` set to the stored one.
+    """
+    size = stored.get("chunk_size")
+    if not spec.text or not isinstance(size, int) or size == spec.chunk_size:
+        return spec
+    try:
+        sweep = tomllib.loads(spec.text).get("sweep", {})
+    except tomllib.TOMLDecodeError:
+        return spec
+    return spec if "chunk_size" in sweep else dataclasses.replace(spec, chunk_size=size)
