@@ -34,6 +34,8 @@ JIT = re.compile(
 #: ``eval_states``, which compiles in ``rhs_const`` and ``_forces`` of kernel_rhs.py.
 CHILD = """
 import json
+import sys
+WAIT = "--wait" in sys.argv
 import numpy as np
 from microbeam.integrate import PolySystem, state_derivatives
 n = 3
@@ -41,6 +43,9 @@ C = np.zeros((n, n, n, n)); C[0, 0, 0, 0] = 0.3
 s = PolySystem(Minv=np.eye(n) / 2.0, K=np.diag([1.0, 2.0, 0.0]), C=C, b=np.array([0.1, 0.2, 1.0]),
                kq=np.array([0.0, 0.0, -1.0]), kv=-0.2 * np.ones(n), qref=np.zeros(n),
                cm=np.array([1.0, 0.0, 0.0]), kc=0.0, tau0=0.0)
+if WAIT:
+    print("ready", flush=True)
+    input()
 ydot, tau = state_derivatives(s, 0.0, np.full((1, 2 * n), 0.1))
 print(json.dumps(ydot[0].tolist()))
 """
@@ -124,12 +129,28 @@ def test_the_sweep_deletes_other_tags_of_microbeam_modules_only(tmp_path):
     assert sweep_stale(str(tmp_path / "absent"), frozenset({"scalar_kernel"}), tag) == 0
 
 
+def test_a_file_another_process_removes_first_is_skipped(tmp_path, monkeypatch):
+    old = "b" * TAG_LENGTH
+    for k in range(3):
+        (tmp_path / f"fixed.fixed_task-67.{old}.py311.{k}.nbc").write_bytes(b"x")
+    real = os.unlink
+
+    def racing(path):  # another process deletes the file between the listing and this unlink
+        if path.endswith(".1.nbc"):
+            real(path)
+        real(path)
+
+    monkeypatch.setattr(kernel_cache.os, "unlink", racing)
+    assert sweep_stale(str(tmp_path), frozenset({"fixed"}), "a" * TAG_LENGTH) == 2
+    assert not list(tmp_path.iterdir())
+
+
 def _tags(root: Path) -> set[str]:
     """The tags of the cache files of ``eval_states`` under ``root``."""
     return {p.name.split(".")[2] for p in root.rglob("scalar_kernel.eval_states-*.nb[ic]")}
 
 
-def _child(src: Path, env: dict[str, str]) -> list[float]:
+def _child(env: dict[str, str]) -> list[float]:
     out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True,
                          timeout=600, check=False)
     assert out.returncode == 0, out.stderr
@@ -145,17 +166,39 @@ def test_an_edited_helper_takes_effect_in_the_next_process(tmp_path, cache_dir):
     env["PYTHONPATH"] = str(src)
     if cache_dir:
         env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
-    before = _child(src, env)
-    assert _child(src, env) == before  # loaded from the cache
+    before = _child(env)
+    assert _child(env) == before  # loaded from the cache
     first = _tags(tmp_path)
     assert len(first) == 1
     helper = src / "microbeam" / "integrate" / "kernel_rhs.py"  # not the file that defines eval_states
     text = helper.read_text()
     assert text.count(HELPER_LINE) == 1
     helper.write_text(text.replace(HELPER_LINE, HELPER_LINE.rstrip("\n") + " + 1.0\n"))
-    after = _child(src, env)
+    after = _child(env)
     n = len(before) // 2
     assert after[:n] == before[:n] and all(a != b for a, b in zip(after[n:], before[n:], strict=True))
     assert len(_tags(tmp_path)) == 1 and _tags(tmp_path) != first  # the stale files are gone
     helper.write_text(text)
-    assert _child(src, env) == before
+    assert _child(env) == before
+
+
+@pytest.mark.slow
+def test_a_process_of_the_old_sources_running_beside_a_new_one_keeps_its_own_kernels(tmp_path):
+    src = tmp_path / "src"
+    shutil.copytree(PACKAGE, src / "microbeam", ignore=shutil.ignore_patterns("__pycache__"))
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONPATH"] = str(src)
+    before = _child(env)  # the old sources' kernels are in the cache
+    old = subprocess.Popen([sys.executable, "-c", CHILD, "--wait"], env=env, stdin=subprocess.PIPE,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert old.stdout.readline() == "ready\n"  # imported the old sources, kernels not yet loaded
+        helper = src / "microbeam" / "integrate" / "kernel_rhs.py"
+        helper.write_text(helper.read_text().replace(HELPER_LINE, HELPER_LINE.rstrip("\n") + " + 1.0\n"))
+        new = _child(env)  # sweeps the old sources' files away, compiles and saves its own
+        out, err = old.communicate("\n", timeout=600)
+    finally:
+        if old.poll() is None:
+            old.kill()
+    assert old.returncode == 0, err
+    assert json.loads(out) == before and new != before  # each process ran the kernels of its own sources
