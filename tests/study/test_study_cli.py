@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from microbeam.cli.study_cmd import study_exit_status
+from microbeam.resultset import MANIFEST, check_result_set
 
 pytestmark = pytest.mark.slow  # whole studies in real processes (.ci/run runs them: pytest -m slow)
 
@@ -56,6 +57,36 @@ def test_a_study_writes_its_answer_and_exits_as_its_verdict(done) -> None:
     assert (out / "comparison.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert study["peak_torque_N_m"] <= 1e-10 * (1 + 1e-9) or "ABOVE" in study["verdict"]
     assert not list(out.rglob("*.tmp*"))
+    assert check_result_set(out) == []  # the manifest's digests match every output
+
+
+def test_a_study_killed_while_rewriting_a_complete_folder_is_never_taken_for_complete(
+        tmp_path, small_study_text) -> None:
+    spec = tmp_path / "small.toml"
+    spec.write_text(small_study_text)
+    out = tmp_path / "out"
+    assert _study(spec, out).returncode in (0, 3, 4)
+    assert check_result_set(out) == []
+    # the second run resumes every stage, marks the folder incomplete, then rewrites the outputs
+    proc = subprocess.Popen([*CLI, "study", str(spec), "--out", str(out), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=ENV)
+    try:
+        deadline = time.monotonic() + 600
+        while (out / MANIFEST).is_file() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        proc.kill()
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    if (out / MANIFEST).is_file():
+        pytest.skip("the run finished before the kill arrived")
+    problems = check_result_set(out)
+    assert problems and "did not finish" in problems[0], problems
+    # and the next run completes the set again
+    assert _study(spec, out).returncode in (0, 3, 4)
+    assert check_result_set(out) == []
 
 
 def test_a_second_run_continues_from_every_stage(done) -> None:

@@ -15,11 +15,18 @@ stopped and a changed study file is refused rather than mixed with old results:
    the robust static state feedback (:func:`~microbeam.control.robust.design_robust_feedback`).
 3. ``measure-<design>`` -- one row per design (:func:`~microbeam.study.designs.measure_design`).
 4. ``study.json``, ``report.html``, the confirmation dataset and the figures.
+
+The outputs are one all-or-nothing result set (:mod:`microbeam.resultset`): a run first removes
+the manifest (and ``study.json``, ``report.html``) of an earlier complete study in ``OUT``, and
+writes the manifest with the digests of every output last, so a study killed while it rewrites a
+complete folder never leaves a mixed set that
+:func:`~microbeam.resultset.check_result_set` takes for complete.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -30,12 +37,17 @@ from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.model.spec import ModelSpec
 from microbeam.progress import progress_bar
+from microbeam.resultset import begin_result_set, finish_result_set
 from microbeam.study.designs import build_design, measure_design
 from microbeam.study.spec import StudySpec
 
-__all__ = ["STAGES_DIR", "run_study", "stage_path"]
+__all__ = ["STAGES_DIR", "STUDY_MARKERS", "run_study", "stage_path"]
 
 STAGES_DIR = "stages"
+#: Files of a study's folder that say "complete" to a person (removed when a new run starts).
+STUDY_MARKERS = ("study.json", "report.html")
+
+log = logging.getLogger(__name__)
 
 
 def stage_path(out: Path, name: str) -> Path:
@@ -140,6 +152,8 @@ def run_study(spec: StudySpec, out: str | Path, *, progress: bool = False) -> di
 
     out = Path(out)
     t0 = time.perf_counter()
+    for f in begin_result_set(out, STUDY_MARKERS):  # from here on `out` is visibly incomplete
+        log.warning("removed %s, a temporary file left by a killed write", f)
     plant = Plant.from_device(spec.device, spec.plant)
     model = HubBeamModel.from_device(spec.device, ModelSpec(1, spec.plant.theory))
     stages: dict = {}
@@ -176,5 +190,6 @@ def run_study(spec: StudySpec, out: str | Path, *, progress: bool = False) -> di
         raise
     study = summarise(spec, plant, model, records, stages, seconds=time.perf_counter() - t0)
     write_outputs(study, spec, plant, model, records, out)
+    finish_result_set(out, [out / f for f in study["files"]], kind="study")
     return study
 
