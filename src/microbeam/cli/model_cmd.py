@@ -14,6 +14,7 @@ from microbeam.cli.common import (
     CliExitError,
     ConfigOpt,
     DesignNonlinearityOpt,
+    FigureOpt,
     JsonOpt,
     KineticsOpt,
     LengthScaleOpt,
@@ -22,6 +23,7 @@ from microbeam.cli.common import (
     console,
     fmt,
     matrix_table,
+    output_figure,
     output_file,
     plant_modes,
     print_json,
@@ -29,6 +31,7 @@ from microbeam.cli.common import (
     scenario_model,
     table,
     working,
+    write_figure,
     wrote,
 )
 from microbeam.cli.gains_input import (
@@ -63,9 +66,18 @@ def model_cmd(
     mat: Annotated[Path | None, typer.Option("--mat", help="Also write M, K, the quartic tensor and the "
                                              "linearised plant and closed loop (default gains) to a "
                                              "MATLAB .mat file.")] = None,
+    plot: FigureOpt = None,
 ) -> None:
-    """Print the Rayleigh-Ritz model (eqs. 1-4): M, K, cubic coefficients, natural frequencies."""
+    """Print the Rayleigh-Ritz model (eqs. 1-4): M, K, cubic coefficients, natural frequencies.
+
+    --plot draws the N basis functions along the beam and the frequencies against the hub rate,
+    from 0 to --hub-rate (default omega_1).
+    """
     output_file(mat, "--mat", (".mat",))
+    output_figure(plot)
+    if hub_rate == 0.0 and plot is not None:
+        raise CliExitError(2, "error: --plot draws the frequencies from 0 to --hub-rate: give a nonzero "
+                              "--hub-rate, e.g. --hub-rate 3e4, or leave it out (then up to omega_1).")
     if hub_rate is not None and not math.isfinite(hub_rate):
         raise CliExitError(2, f"error: --hub-rate {hub_rate!r} must be a finite hub rate [rad/s], e.g. "
                               f"--hub-rate 3e4.")
@@ -82,11 +94,14 @@ def model_cmd(
         sys.stderr.write("microbeam: note: --hub-rate has no effect with kinetics 'paper' (eq. 2 has no "
                          "centrifugal stiffening, so the frequencies do not depend on the hub rate); use "
                          "--kinetics conventional or full to see them change.\n")
+    fig = None if plot is None else model.plot(hub_rate)  # built before anything is written
     if mat is not None:
         from microbeam.export.doors import write_model_mat
 
         write_model_mat(mat, model)
         wrote(mat)
+    if plot is not None:
+        summary["plot"] = write_figure(fig, plot)
     if as_json:
         print_json(summary)
         return
@@ -119,8 +134,9 @@ def model_cmd(
         console.print(table(f"In-plane bending about steady rotation at {hub_rate:g} rad/s (hub driven, "
                             f"kinetics '{model.kinetics}')", ("mode", "[rad/s]", "[Hz]"),
                             ((str(r + 1), fmt(w), fmt(w / (2 * math.pi))) for r, w in enumerate(rot))))
-    if mat is not None:
-        say(f"wrote {mat}")
+    for path in (mat, plot):
+        if path is not None:
+            say(f"wrote {path}")
 
 
 def design_cmd(

@@ -15,6 +15,9 @@ gives ``U = 1/2 q_f^T K q_f + sum Q_rstu q_r q_s q_t q_u`` with a symmetric
 which for N = 1 is eq. (4) with ``K1 = K_11`` and ``K2 = -4 Q_1111`` (the stretching
 energy is positive, so the force hardens and K2 < 0 in eq. (4)'s ``K1 q_f - K2 q_f^3``).
 ``D`` is the modal structural damping (:attr:`HubBeamModel.damping`; zero for the paper's model).
+
+The module is a little longer than the package's ~400-line rule: the model class and its
+derived quantities (energies, frequencies, summary, figure) are one object.
 """
 
 from __future__ import annotations
@@ -398,3 +401,23 @@ class HubBeamModel(Batched):
             out["K1"] = self.K1
             out["K2"] = self.K2
         return out
+
+    def plot(self, hub_rate: float | None = None, fig=None):
+        """Draw the basis functions and the frequencies against the hub rate
+        (:func:`microbeam.figures.model.plot_model`).
+
+        Parameters
+        ----------
+        hub_rate : float, optional
+            Largest hub rate Omega [rad/s] of the frequency panel (default omega_1).
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw on (two panels are added); default a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
+        """
+        from microbeam.figures.model import plot_model
+
+        return plot_model(self, hub_rate, fig)

@@ -74,6 +74,7 @@ __all__ = [
     "THEORIES",
     "EnergyCoefficients",
     "basis_integrals",
+    "basis_rho",
     "elastic_tensors",
     "energy_coefficients",
     "with_length_scale",
@@ -299,8 +300,28 @@ def basis_integrals(device: Device, n_modes: int, theory: str, clamp: str = "nat
     ModalIntegrals
         The integrals.
     """
+    return modal_integrals(n_modes, clamp, basis_rho(device, theory, clamp))
+
+
+def basis_rho(device: Device, theory: str, clamp: str = "natural") -> float | None:
+    """The boundary-layer parameter ``rho = L sqrt(c22/c33)`` of a clamp's basis (:mod:`microbeam.model.basis`).
+
+    Parameters
+    ----------
+    device : Device
+        The device (SI); for ``clamp="kong"`` one device.
+    theory : str
+        Potential-energy formulation (``"strain-gradient"`` for the Kong clamp).
+    clamp : str
+        ``"natural"`` (no parameter: None) or ``"kong"``.
+
+    Returns
+    -------
+    float or None
+        rho [-], or None for the ``natural`` basis.
+    """
     if Clamp.parse(clamp) == "natural":
-        return modal_integrals(n_modes)
+        return None
     c = energy_coefficients(device, theory)
     if device.batch_shape or not np.all(np.asarray(c.c33) > 0):
         raise ParameterError(
@@ -308,4 +329,4 @@ def basis_integrals(device: Device, n_modes: int, theory: str, clamp: str = "nat
             f"with l0 or l1 > 0); got theory {theory!r}, c33 = {c.c33!r}, batch shape {device.batch_shape}. "
             "Use clamp='natural', or build the models one device at a time."
         )
-    return modal_integrals(n_modes, "kong", float(device.length * np.sqrt(c.c22 / c.c33)))
+    return float(device.length * np.sqrt(c.c22 / c.c33))
