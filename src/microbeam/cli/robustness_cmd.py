@@ -15,6 +15,7 @@ from microbeam.cli.common import (
     NETCDF_SUFFIXES,
     ConfigOpt,
     DesignNonlinearityOpt,
+    FigureOpt,
     JsonOpt,
     KineticsOpt,
     NonlinearityOpt,
@@ -192,6 +193,7 @@ def montecarlo_cmd(
     = None,
     confirm_periods: Annotated[float, typer.Option(
         "--confirm-periods", help="Horizon of the confirming runs in periods 2 pi/omega_1 [-].")] = 50.0,
+    plot: FigureOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Probability of stability under joint parameter uncertainty (eq. 28), with a 95% interval.
@@ -201,6 +203,7 @@ def montecarlo_cmd(
     decides stability of the fixed-gain CL loop from the eigenvalues of its
     linearisation. Each parameter has its own generator seeded from --seed.
     With --confirm the samples are also simulated (nonlinear, from q_f = 1e-7 m).
+    --plot draws the samples coloured by verdict and the probability with its interval.
 
     \b
     Distribution syntax (relative changes, -1 < delta):
@@ -213,6 +216,7 @@ def montecarlo_cmd(
     """
     from microbeam.robustness import monte_carlo, parse_param_spec
 
+    output_figure(plot)
     spec = parse_param_spec(param)
     n_confirm = _confirm_count(confirm)
     n_plant = plant_modes(config, modes)
@@ -224,6 +228,8 @@ def montecarlo_cmd(
     out = res.to_dict()
     out["gains"] = gains.to_dict()
     out["theory"] = model.theory
+    if plot is not None:
+        out["plot"] = write_figure(res.plot(), plot)
     if as_json:
         print_json(out)
         return
@@ -251,6 +257,8 @@ def montecarlo_cmd(
                 f"(max Re(lambda) = {d['max_real_rad_s']:.4g} rad/s), nonlinear "
                 f"{'stable' if d['nonlinear_stable'] else 'unstable'} (status {d['status']}, envelope ratio "
                 f"{d['envelope_ratio']:.3g}){'' if d['decisive'] else ', undecided by the horizon'}")
+    if plot is not None:
+        say(f"wrote {plot}")
 
 
 def _confirm_count(confirm: str | None) -> int | str | None:
@@ -277,6 +285,7 @@ def spillover_cmd(
     = 2e-3,
     no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Skip the worst-case simulation.")]
     = False,
+    plot: FigureOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """The CL controller (one-mode, or K-mode from an N-mode file) on plants of N = 1 (K)..max-modes modes.
@@ -285,10 +294,12 @@ def spillover_cmd(
     margin min(-Re lambda), least-damped pole, and the critical relative
     changes of --param. The plant with the smallest margin is then simulated
     (nonlinear, dopri5) from the paper's initial condition q_f = 1e-7 m.
+    --plot draws the margin, the critical changes and the worst-case response against N.
     """
     from microbeam.model.modes import check_n_modes
     from microbeam.robustness import spillover
 
+    output_figure(plot)
     lo, hi = _range(delta_range)
     if max_modes < 1:
         raise ParameterError(f"--max-modes {max_modes} must be >= 1.")
@@ -302,6 +313,8 @@ def spillover_cmd(
                         simulate_worst=not no_simulate, t_end=t_end)
     out = res.to_dict()
     out["gains"] = gains.to_dict()
+    if plot is not None:
+        out["plot"] = write_figure(res.plot(), plot)
     if as_json:
         print_json(out)
         return
@@ -322,6 +335,8 @@ def spillover_cmd(
             f"tip envelope {r.tip_envelope_first_m:.3g} m (first tenth) -> "
             f"{r.tip_envelope_last_m:.3g} m (last tenth), ratio {r.decay_ratio:.3g}; "
             f"peak |tau| {r.peak_tau_N_m:.3g} N m; energy ratio {r.energy_ratio:.3g}", soft_wrap=True)
+    if plot is not None:
+        say(f"wrote {plot}")
 
 
 def map_cmd(

@@ -152,6 +152,24 @@ class MonteCarloResult(HtmlRepr):
             out["stable"] = self.stable.tolist()
         return out
 
+    def plot(self, fig=None):
+        """Draw the samples by verdict and the probability of stability
+        (:func:`microbeam.figures.uncertainty.plot_monte_carlo`).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw on (three panels are added); default a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
+        """
+        from microbeam.figures.uncertainty import plot_monte_carlo
+
+        return plot_monte_carlo(self, fig)
+
     def to_dataset(self) -> xr.Dataset:
         """Per-sample data as an :class:`xarray.Dataset` (dimension ``sample``)."""
         data = {f"delta_{n}": ("sample", self.samples[:, j], {"units": "1", "long_name":

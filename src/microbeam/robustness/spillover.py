@@ -197,6 +197,24 @@ class SpilloverResult:
             f"No spillover case with n_modes = {n_modes!r}; available: {[c.n_modes for c in self.cases]}."
         )
 
+    def plot(self, fig=None):
+        """Draw the margin, the critical changes and the worst-case response per N
+        (:func:`microbeam.figures.uncertainty.plot_spillover`).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw on; default a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
+        """
+        from microbeam.figures.uncertainty import plot_spillover
+
+        return plot_spillover(self, fig)
+
     def to_dict(self) -> dict:
         """JSON-friendly dict with one entry per N and the worst-case response."""
         return {
