@@ -85,9 +85,9 @@ def plot_monte_carlo(result: MonteCarloResult, fig: Figure | None = None) -> Fig
     ax_p.set_title(f"P = {p:.4f}\n{100 * result.confidence:g}% {result.interval}:\n[{lo:.4f}, {hi:.4f}]",
                    fontsize=9)
     ax_p.grid(True, axis="y", alpha=0.3)
+    spec = ", ".join(f"{n} ~ {dist}" for n, dist in zip(result.names, result.distributions, strict=True))
     fig.suptitle(f"Monte Carlo: {result.n_samples} samples (seed {result.seed}), plant N = {result.n_modes}; "
-                 + ", ".join(f"{n} ~ {dist}" for n, dist in zip(result.names, result.distributions, strict=True)),
-                 fontsize=10)
+                 f"{spec}", fontsize=10)
     return fig
 
 
@@ -95,9 +95,9 @@ def plot_spillover(result: SpilloverResult, fig: Figure | None = None) -> Figure
     """Per plant mode count N: eigenvalue margin and verdict, critical changes, worst-case response.
 
     Left: the margin ``min(-Re lambda)`` [1/s] of the nominal closed loop against N (green:
-    stable, red: not; a log axis when every loop is stable). Middle: the critical relative changes of ``result.param`` below and above 0
-    (a hollow marker at the end of the range searched: none there). Right (when simulated): the tip
-    deflection of the nonlinear run of the worst case.
+    stable, red: not; a log axis when every loop is stable). Middle: the critical relative changes
+    of ``result.param`` below and above 0 (a hollow marker at the end of the range searched: none
+    there). Right (when simulated): the tip deflection of the nonlinear run of the worst case.
 
     Parameters
     ----------

@@ -304,7 +304,7 @@ def basis_integrals(device: Device, n_modes: int, theory: str, clamp: str = "nat
 
 
 def basis_rho(device: Device, theory: str, clamp: str = "natural") -> float | None:
-    """The boundary-layer parameter ``rho = L sqrt(c22/c33)`` of a clamp's basis (:mod:`microbeam.model.basis`).
+    """The boundary-layer parameter ``rho = L sqrt(c22/c33)`` of a clamp's basis (microbeam.model.basis).
 
     Parameters
     ----------

@@ -124,6 +124,26 @@ class SweepReport:
             "repairs": [r.to_dict() for r in self.repairs],
         }
 
+    def plot(self, output: str = "tip_peak", fig=None):
+        """Draw the store's status counts and one output over the first varied dimensions
+        (:func:`microbeam.figures.sweep.plot_sweep_store`).
+
+        Parameters
+        ----------
+        output : str
+            A scalar output of the store, e.g. ``"tip_peak"`` [m] or ``"settling_time"`` [s].
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw on (two panels are added); default a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
+        """
+        from microbeam.figures.sweep import plot_sweep_store
+
+        return plot_sweep_store(self.store, output, fig)
+
 
 class SweepInterrupted(Interrupted):
     """Ctrl-C during :func:`run_sweep`; the committed chunks are kept and a resume continues.
