@@ -25,12 +25,13 @@ from microbeam.cli.common import (
     JsonOpt,
     KineticsOpt,
     ModesOpt,
+    console,
     output_figure,
     output_file,
     print_json,
-    print_summary,
     say,
     scenario_model,
+    table,
     write_figure,
     write_outputs,
 )
@@ -303,4 +304,16 @@ def _map(plant, ctrl, ax, common, out, plot, as_json) -> None:
         fig = plot_rate_map(ds).figure
     written = write_outputs(ds, out, fig, plot)
     summary.update({k: v for k, v in written.items() if v is not None})
-    print_summary(summary, as_json)
+    if as_json:
+        print_json(summary)
+        return
+    from microbeam.display import format_value
+
+    console.print(table("Minimum stable rate per delay", (f"delay [{unit}]", "f* [Hz]"),
+                        ((format_value(d), format_value(f)) for d, f in
+                         zip(summary["delays"], summary["min_sample_rate_hz"], strict=True))))
+    none = " (f* none: no stable rate found)" if None in summary["min_sample_rate_hz"] else ""
+    say(f"stable map points: {summary['n_stable']} of {summary['n_points']}{none}")
+    for k in ("out", "plot"):
+        if k in summary:
+            say(f"wrote {summary[k]}")
