@@ -44,7 +44,8 @@ def cli_json(tmp_path: Path, *argv: str) -> dict:
 
 def test_model_plot_writes_the_figure_of_model_plot(tmp_path):
     png = tmp_path / "model.png"
-    out = cli_json(tmp_path, "model", "--modes", "2", "--kinetics", "full", "--hub-rate", "2e5", "--plot", png)
+    out = cli_json(tmp_path, "model", "--modes", "2", "--kinetics", "full", "--hub-rate", "2e5",
+                   "--plot", png)
     assert out["plot"] == str(png)
     m = HubBeamModel.from_device(spec=HubBeamModel.from_device().spec.replace(n_modes=2, kinetics="full"))
     fig = m.plot(2e5)

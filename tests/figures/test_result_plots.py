@@ -49,7 +49,7 @@ def test_model_plot_draws_the_clamped_free_modes_and_the_rotating_frequencies():
         y = lines[f"$\\phi_{{{r + 1}}}$"].get_ydata()
         assert x[0] == 0.0 and x[-1] == pytest.approx(1.0)
         expected = mode_shapes(3, np.asarray(x), 0)[0, r]
-        expected = expected / np.max(np.abs(expected)) * np.sign(expected[-1])  # clamped-free: |max| at the tip
+        expected = expected / np.max(np.abs(expected)) * np.sign(expected[-1])  # clamped-free: max at the tip
         np.testing.assert_allclose(y, expected, atol=1e-12)
         assert y[-1] == pytest.approx(1.0)
     f = _labelled(freqs)

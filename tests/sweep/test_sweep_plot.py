@@ -33,12 +33,29 @@ def _size(fig) -> tuple[int, int]:
     return round(w), round(h)
 
 
+@pytest.fixture(scope="module")
+def spec_path(tmp_path_factory, small_grid_spec_text):
+    p = tmp_path_factory.mktemp("plot") / "spec.toml"
+    p.write_text(small_grid_spec_text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def store(spec_path):
+    """One complete store of the 10-sample grid for the module (the tests only read it: none computes)."""
+    path = spec_path.parent / "s.zarr"
+    r = _cli(spec_path, "--store", path, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    return path
+
+
 def _cli(*args) -> subprocess.CompletedProcess:
-    return subprocess.run([*CLI, "sweep", *map(str, args)], capture_output=True, text=True, env=ENV, timeout=600)
+    return subprocess.run([*CLI, "sweep", *map(str, args)], capture_output=True, text=True, env=ENV,
+                          timeout=600)
 
 
-def test_report_plot_draws_the_status_counts_and_the_output_per_dimension(store, small_grid_spec):
-    report = run_sweep(load_spec(small_grid_spec), store, resume=True, progress=False)
+def test_report_plot_draws_the_status_counts_and_the_output_per_dimension(store, spec_path):
+    report = run_sweep(load_spec(spec_path), store, resume=True, progress=False)
     assert report.chunks_computed == 0
     fig = report.plot("tip_peak")
     assert isinstance(fig, Figure) and getattr(fig.canvas, "manager", None) is None
@@ -68,8 +85,8 @@ def test_a_store_with_pending_chunks_is_drawn_with_them_counted(tmp_path, small_
     assert "2 chunk(s) pending" in counts_ax.get_title()
 
 
-def test_an_output_that_is_not_one_number_per_sample_is_refused(store, small_grid_spec):
-    assert "x_final" not in plottable_outputs(load_spec(small_grid_spec))
+def test_an_output_that_is_not_one_number_per_sample_is_refused(store, spec_path):
+    assert "x_final" not in plottable_outputs(load_spec(spec_path))
     with pytest.raises(ParameterError, match="tip_peak"):
         plot_sweep_store(store, "x_final")
 
@@ -85,10 +102,10 @@ def test_sweep_store_plot_draws_a_complete_store_without_computing(store, tmp_pa
     assert _png_size(png) == _size(plot_sweep_store(store))
 
 
-def test_sweep_resume_plot_writes_the_figure_of_the_report(store, small_grid_spec, tmp_path):
+def test_sweep_resume_plot_writes_the_figure_of_the_report(store, spec_path, tmp_path):
     before = commit_mtimes(store)
     png = tmp_path / "resume.png"
-    r = _cli(small_grid_spec, "--store", store, "--resume", "--plot", png, "--plot-output", "settling_time",
+    r = _cli(spec_path, "--store", store, "--resume", "--plot", png, "--plot-output", "settling_time",
              "--no-progress", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
@@ -104,8 +121,7 @@ def test_sweep_resume_plot_writes_the_figure_of_the_report(store, small_grid_spe
     (["{spec}", "--store", "{tmp}/new.zarr", "--plot", "{tmp}/a.png", "--plot-output", "nope"],
      "not a scalar output"),
 ])
-def test_bad_plot_requests_are_refused_with_one_line(cli_error, store, small_grid_spec, tmp_path, argv,
-                                                     fragment):
-    args = [a.format(store=store, spec=small_grid_spec, tmp=tmp_path) for a in argv]
+def test_bad_plot_requests_are_refused_with_one_line(cli_error, store, spec_path, tmp_path, argv, fragment):
+    args = [a.format(store=store, spec=spec_path, tmp=tmp_path) for a in argv]
     cli_error(["sweep", *args], 2, fragment)
     assert not (tmp_path / "a.png").exists() and not (tmp_path / "new.zarr").exists()
