@@ -1,6 +1,8 @@
 """Robustness commands of the CLI (robustness, montecarlo, spillover): parse flags, call
 :mod:`microbeam.robustness`, print. The controller is the controlled Lagrangian designed on the
 scenario's one-mode model (eq. 4) with the gains of ``--a/--eps/--omega`` (default ``DEFAULT_GAINS``).
+The module is a little longer than the package's ~400-line rule: its four commands share the design,
+range and output helpers.
 """
 
 from __future__ import annotations
