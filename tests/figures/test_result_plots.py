@@ -72,6 +72,26 @@ def test_model_plot_of_the_paper_kinetics_is_flat_and_defaults_to_omega1(model):
     assert "independent of the rate" in fig.axes[1].get_title()
 
 
+def test_model_plot_of_the_kong_clamp_draws_that_basis_not_the_clamped_free_modes():
+    from microbeam.model.basis import basis
+    from microbeam.model.spec import ModelSpec
+    from microbeam.model.theories import basis_rho, with_length_scale
+
+    d = with_length_scale(TABLE1, "strain-gradient", TABLE1.thickness)
+    m = HubBeamModel.from_device(d, ModelSpec(3, "strain-gradient", clamp="kong"))
+    rho = basis_rho(d, "strain-gradient", "kong")
+    assert isinstance(rho, float) and rho > 1.0
+    assert basis_rho(d, "strain-gradient") is None  # the natural basis has no parameter
+    b = basis(3, "kong", rho)
+    lines = list(_labelled(m.plot().axes[0]).values())
+    for r, ln in enumerate(lines):
+        y = ln.get_ydata()[1:-1]  # the quadrature nodes, between the clamp and the tip
+        want = b.shapes[0, r] * np.sign(b.tip[r]) / np.max(np.abs(np.r_[b.shapes[0, r], b.tip[r]]))
+        np.testing.assert_allclose(y, want, atol=1e-12)
+        natural = mode_shapes(3, b.nodes, 0)[0, r]
+        assert np.max(np.abs(y - natural / np.max(np.abs(natural)) * np.sign(natural[-1]))) > 1e-5
+
+
 def test_model_plot_refuses_a_batch_and_a_zero_rate(model):
     batch = HubBeamModel.from_device(TABLE1.with_changes({"length": np.array([4e-4, 5e-4])}))
     with pytest.raises(ParameterError, match="one model"):
