@@ -126,6 +126,7 @@ def plot_sweep_store(path: str | os.PathLike, output: str = DEFAULT_SWEEP_OUTPUT
                                                                                                    strict=True)]
     bars = ax_c.barh(names, counts, color=colours)
     ax_c.bar_label(bars, padding=2, fontsize=8)
+    ax_c.set_xlim(0, 1.15 * counts.max())  # room for the labels
     ax_c.invert_yaxis()
     ax_c.set_xlabel("samples")
     ax_c.set_title(f"status of {spec.n_samples} samples" + ("" if st.complete else
