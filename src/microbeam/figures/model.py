@@ -24,6 +24,8 @@ __all__ = ["hub_rate_grid", "mode_shape_curves", "plot_model"]
 
 #: Hub rates of the frequency panel.
 _N_RATES = 41
+#: Up to this many modes the curves are named in a legend (more would hide the panel).
+_MAX_LEGEND = 10
 
 
 def mode_shape_curves(model: HubBeamModel) -> tuple[np.ndarray, np.ndarray]:
@@ -112,7 +114,8 @@ def plot_model(model: HubBeamModel, hub_rate: float | None = None, fig: Figure |
     ax_shape.set_title(f"Basis of eq. (3): N = {model.n_modes}, clamp '{model.clamp}'", fontsize=10)
     ax_shape.set_xlim(x[0] * 1e6, x[-1] * 1e6)
     ax_shape.grid(True, alpha=0.3)
-    ax_shape.legend(fontsize="small", ncol=2 if model.n_modes > 5 else 1)
+    if model.n_modes <= _MAX_LEGEND:
+        ax_shape.legend(fontsize="small", ncol=2 if model.n_modes > 5 else 1)
     for r in range(model.n_modes):
         ax_freq.plot(rates, freqs[:, r] / (2e3 * math.pi), lw=1.4, label=f"mode {r + 1}")
     if np.any(freqs < 0):
@@ -120,12 +123,14 @@ def plot_model(model: HubBeamModel, hub_rate: float | None = None, fig: Figure |
     ax_freq.set_yscale("symlog" if np.any(freqs < 0) else "log")
     ax_freq.set_xlabel(r"hub rate $\Omega$ [rad/s]")
     ax_freq.set_ylabel(r"frequency $\omega/2\pi$ [kHz]")
-    note = " (independent of the rate)" if model.kinetics == "paper" else ""
+    note = (" (independent of the rate)" if model.kinetics == "paper"
+            else r" (below 0: an unstable direction, $-\sqrt{|\lambda|}$)" if np.any(freqs < 0) else "")
     ax_freq.set_title(f"In-plane bending about steady rotation, hub driven;\nkinetics '{model.kinetics}'"
                       f"{note}", fontsize=10)
     ax_freq.set_xlim(rates[0], rates[-1])
     ax_freq.grid(True, alpha=0.3, which="both")
-    ax_freq.legend(fontsize="small", ncol=2 if model.n_modes > 5 else 1)
+    if model.n_modes <= _MAX_LEGEND:
+        ax_freq.legend(fontsize="small", ncol=2 if model.n_modes > 5 else 1)
     fig.suptitle(f"Rayleigh-Ritz model, theory '{model.theory}', nonlinearity '{model.nonlinearity}'",
                  fontsize=11)
     return fig
