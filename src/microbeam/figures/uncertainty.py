@@ -10,6 +10,7 @@ Both return a plain :class:`matplotlib.figure.Figure` (no pyplot state, no backe
 
 from __future__ import annotations
 
+import textwrap
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -86,8 +87,8 @@ def plot_monte_carlo(result: MonteCarloResult, fig: Figure | None = None) -> Fig
                    fontsize=9)
     ax_p.grid(True, axis="y", alpha=0.3)
     spec = ", ".join(f"{n} ~ {dist}" for n, dist in zip(result.names, result.distributions, strict=True))
-    fig.suptitle(f"Monte Carlo: {result.n_samples} samples (seed {result.seed}), plant N = {result.n_modes}; "
-                 f"{spec}", fontsize=10)
+    head = f"Monte Carlo: {result.n_samples} samples (seed {result.seed}), plant N = {result.n_modes}"
+    fig.suptitle("\n".join([head, *textwrap.wrap(spec, 140)]), fontsize=10)
     return fig
 
 
