@@ -53,7 +53,8 @@ def test_beyond_the_validity_a_warning_names_the_slope_and_the_time():
     model = HubBeamModel.from_device(TABLE1, ModelSpec(1))
     per_metre = float(max_slope(model, np.array([[1.0, 0.0]]))[0])
     q = np.array([[0.1 / per_metre, 0.0], [0.5 / per_metre, 0.0], [0.2 / per_metre, 0.0]])
-    with pytest.warns(ModelValidityWarning, match=r"\|w'\| = 0\.5 at t = 2 s \(first above 0\.3 at t = 2 s\)"):
+    expected = r"\|w'\| = 0\.5 at t = 2 s \(first above 0\.3 at t = 2 s\)"
+    with pytest.warns(ModelValidityWarning, match=expected):
         attrs = check_slope(model, q, np.array([1.0, 2.0, 3.0]))
     assert attrs["max_slope"] == pytest.approx(0.5)
     assert "beyond the models' validity" in attrs["validity"]

@@ -30,7 +30,8 @@ LONG = r"\[" + " + ".join(f"a_{{{i}}} x^{{{i}}}" for i in range(40)) + r"\]"
 
 def _page(body: str, *, css: bool = True, width: str = "40em", head: str = "") -> str:
     links = '<link rel="stylesheet" href="_static/microbeam.css">' if css else ""
-    return (f"<!doctype html><html><head><meta charset='utf-8'><style>{FURO_EQNO} main{{width:{width}}}</style>"
+    return ("<!doctype html><html><head><meta charset='utf-8'>"
+            f"<style>{FURO_EQNO} main{{width:{width}}}</style>"
             f"{links}{head}<script defer src='_static/mathjax/tex-chtml.js'></script></head>"
             f"<body><main>{body}</main></body></html>")
 
@@ -48,7 +49,8 @@ def site(tmp_path_factory):
         pytest.skip("sphinx-mathjax-offline is not installed (pip install -e '.[docs]')")
     root = tmp_path_factory.mktemp("site")
     static = root / "_static"
-    shutil.copytree(Path(next(iter(spec.submodule_search_locations))) / "static" / "mathjax", static / "mathjax")
+    mathjax = Path(next(iter(spec.submodule_search_locations))) / "static" / "mathjax"
+    shutil.copytree(mathjax, static / "mathjax")
     shutil.copy(DOCS / "_static" / "microbeam.css", static / "microbeam.css")
     inline = r'<p>Energy <span class="math notranslate nohighlight">\(E = m c^2\)</span>.</p>'
     pages = {
