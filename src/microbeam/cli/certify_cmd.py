@@ -17,6 +17,7 @@ from microbeam.cli.common import (
     ConfigOpt,
     JsonOpt,
     console,
+    count_option,
     output_figure,
     print_json,
     scenario_model,
@@ -71,8 +72,8 @@ def certify_cmd(
                               "-1 < LO <= 0 <= HI, e.g. length=-0.07:0.5 (eq. 28: p = p0 (1 + delta)); "
                               "required unless --attraction.")] = None,
     config: ConfigOpt = None,
-    modes: Annotated[int | None, typer.Option(
-        "--modes", help="Modes N of the plant (default: model.modes of the config, else 1).")] = None,
+    modes: Annotated[int | None, count_option(
+        "--modes", "Modes N of the plant (default: model.modes of the config, else 1).")] = None,
     design: Annotated[str, typer.Option(
         "--design", help="cl: the controlled Lagrangian of the gains (paper defaults, flags or "
                          "--gains-file, e.g. from tune; an N-mode file gives the N-mode CL); lqr: LQR "
@@ -86,8 +87,8 @@ def certify_cmd(
         "--fs", help="Sample rate [Hz] of a digital implementation: prove the exact ZOH loop with the "
                      "delay (Schur) instead of the continuous loop (Hurwitz).")] = None,
     delay: Annotated[float, typer.Option("--delay", help="Computation delay [s] (needs --fs).")] = 0.0,
-    max_depth: Annotated[int, typer.Option(
-        "--max-depth", help="Most bisections of one sub-box before it is left undecided.")] = 24,
+    max_depth: Annotated[int, count_option(
+        "--max-depth", "Most bisections of one sub-box before it is left undecided.")] = 24,
     figure: Annotated[Path | None, typer.Option(
         "--figure", help="Write the box coloured by verdict (.png, .pdf, .svg).")] = None,
     attraction: Annotated[bool, typer.Option(

@@ -25,6 +25,11 @@ from microbeam.cli.common import (
     JsonOpt,
     KineticsOpt,
     ModesOpt,
+    check_finite,
+    check_horizon,
+    command_flags,
+    count_option,
+    flag_advice,
     output_figure,
     output_file,
     print_json,
@@ -160,7 +165,7 @@ def implement_cmd(
     kinetics: KineticsOpt = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the noise (>= 0).")] = 0,
     monte_carlo: Annotated[
-        int, typer.Option("--monte-carlo", help="Chains of a Monte Carlo check of the noise RMS (0: none).")
+        int, count_option("--monte-carlo", "Chains of a Monte Carlo check of the noise RMS (0: none).", 0)
     ] = 0,
     find_min_rate: Annotated[
         bool, typer.Option("--find-min-rate", help="Print min_sample_rate_hz alone.")
@@ -208,7 +213,10 @@ def implement_cmd(
         )
     output_file(out, "--out", NETCDF_SUFFIXES)  # the output-path policy of every command (microbeam.io)
     output_figure(plot)
+    check_finite(q_f0, "--q-f0", "m", "1e-7")
+    check_horizon(t_end, "--t-end", None)  # finite and > 0 before the model; the floor once it is built
     plant = Plant.from_model(scenario_model(config, modes, None, None, kinetics=kinetics))
+    check_horizon(t_end, "--t-end", plant.model.omega1)
     ctrl = design_from_cli(config, a, eps, omega, si, gains_file, n_plant=plant.model.n_modes).controller
     spec = NoiseSpec.parse(noise) if noise is not None else None
     common = {"sensors": sensors, "observer": observer.value, "noise": spec, "tau_max": tau_max, "seed": seed}
@@ -270,7 +278,8 @@ def _single(plant, ctrl, impl, q_f0, t_end, monte_carlo, out, plot, as_json) -> 
             if k in summary:
                 say(f"{k:>22}: {summary[k]}")
     if not rep.hybrid.status.success:
-        raise CliExitError(4, f"the hybrid run ended with status {summary['status']}: {summary['message']}")
+        raise CliExitError(4, f"the hybrid run ended with status {summary['status']}: "
+                              f"{flag_advice(str(summary['message']), command_flags())}")
 
 
 def _map(plant, ctrl, ax, common, out, plot, as_json) -> None:

@@ -20,6 +20,7 @@ from microbeam.cli.common import (
     NonlinearityOpt,
     check_batch_memory,
     console,
+    count_option,
     output_figure,
     output_file,
     plant_modes,
@@ -35,12 +36,12 @@ from microbeam.cli.common import (
 from microbeam.cli.gains_input import AOpt, EpsOpt, GainsFileOpt, OmegaOpt, SiOpt, design_from_cli
 from microbeam.errors import ParameterError
 
-PlantModesOpt = Annotated[int | None, typer.Option(
-    "--modes", help="Modes N of the plant (the controller stays designed on the one-mode model); "
+PlantModesOpt = Annotated[int | None, count_option(
+    "--modes", "Modes N of the plant (the controller stays designed on the one-mode model); "
                     "default: model.modes of the config, else 1.")]
 RangeOpt = Annotated[tuple[float, float] | None, typer.Option("--range", help=(
     "LO HI: range of the relative change delta = (p - p0)/p0, -1 < LO < 0 < HI (default -0.5 0.5)."))]
-GridOpt = Annotated[int, typer.Option("--grid", help="Grid points in delta used to bracket the crossings.")]
+GridOpt = Annotated[int, count_option("--grid", "Grid points in delta used to bracket the crossings.")]
 
 
 def _design(config: Path | None, a, eps, omega, si: bool, gains_file: Path | None = None,
@@ -174,7 +175,7 @@ def montecarlo_cmd(
         "--param", help="NAME=DIST, repeatable. DIST of the relative change: uniform:LO:HI, normal:SD, "
                         "normal:MEAN:SD, truncnormal:SD:LO:HI or truncnormal:MEAN:SD:LO:HI "
                         "(e.g. --param length=uniform:-0.1:0.1 --param density=normal:0.02).")],
-    samples: Annotated[int, typer.Option("--samples", help="Number of samples.")] = 1000,
+    samples: Annotated[int, count_option("--samples", "Number of samples.")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="Seed (>= 0); the same seed gives the same samples.")]
     = 0,
     config: ConfigOpt = None,
@@ -269,7 +270,7 @@ def spillover_cmd(
     omega: OmegaOpt = None,
     si: SiOpt = False,
     gains_file: GainsFileOpt = None,
-    max_modes: Annotated[int, typer.Option("--max-modes", help="Largest plant mode count N (1 to 40).")] = 8,
+    max_modes: Annotated[int, count_option("--max-modes", "Largest plant mode count N (1 to 40).")] = 8,
     param: Annotated[str, typer.Option("--param", help="Parameter whose critical changes are computed "
                                        "for every N.")] = "length",
     delta_range: RangeOpt = None,

@@ -32,6 +32,11 @@ from microbeam.cli.common import (
     ModesOpt,
     NonlinearityOpt,
     RtolOpt,
+    check_finite,
+    check_horizon,
+    command_flags,
+    count_option,
+    flag_advice,
     output_dir,
     output_figure,
     output_file,
@@ -185,8 +190,8 @@ def simulate_cmd(
     method: MethodOpt = DEFAULT_CLI_METHOD,
     rtol: RtolOpt = 1e-8,
     atol: AtolOpt = 1e-10,
-    max_steps: Annotated[int, typer.Option("--max-steps", help="Step budget (accepted plus rejected) "
-                                           "of the run.")] = 1_000_000,
+    max_steps: Annotated[int, count_option("--max-steps", "Step budget (accepted plus rejected) of the "
+                                           "run; 1e6 is read as 1000000.")] = 1_000_000,
     bound: Annotated[float, typer.Option("--bound", help="Divergence bound on max |y_i| of the "
                                          "nondimensional state (deflection in thicknesses h, angle in h/L, "
                                          "velocities per 1/omega_1).")] = 1e3,
@@ -209,11 +214,11 @@ def simulate_cmd(
     output_file(out, "--out", NETCDF_SUFFIXES)
     output_figure(plot)
     opts = SolverOptions(method=method, rtol=rtol, atol=atol, max_steps=max_steps, bound=bound)
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise CliExitError(2, f"error: --t-end {t_end!r} must be a finite horizon > 0 [s], e.g. "
-                              f"--t-end 3e-3.")
+    check_horizon(t_end, "--t-end", None)  # finite and > 0 before the model is built
+    check_finite(q_f0, "--q-f0", "m", "1e-7")
     n_plant = plant_modes(config, modes)
     design = scenario_model(config, 1, theory, length_scale, nonlinearity=design_nonlinearity, design=True)
+    check_horizon(t_end, "--t-end", design.omega1)
     _check_initial_state(q_f0, design.device.thickness, opts.bound)
     _check_budget(opts, n_plant, t_end, 1.0 / design.omega1)
     if controller is ControllerKind.cl:
@@ -271,7 +276,8 @@ def simulate_cmd(
     }
     print_summary(summary, as_json)
     if not Status.of(ds).success:
-        raise CliExitError(4, f"simulation ended with status {ds.attrs['status']}: {ds.attrs['message']} "
+        raise CliExitError(4, f"simulation ended with status {ds.attrs['status']}: "
+                              f"{flag_advice(ds.attrs['message'], command_flags())} "
                               f"(flags: --t-end, --max-steps, --rtol, --bound)")
 
 

@@ -29,6 +29,9 @@ from microbeam.cli.common import (
     MethodOpt,
     ModesOpt,
     RtolOpt,
+    check_horizon,
+    command_flags,
+    flag_advice,
     output_figure,
     output_file,
     print_summary,
@@ -83,6 +86,7 @@ def spinup_cmd(
     """
     from microbeam.integrate import SolverOptions, Status
     from microbeam.model.plant import Plant
+    from microbeam.model.plausibility import check_hub_rate
     from microbeam.model.scenario import load_config
     from microbeam.prescribed import PRESCRIBED_DEFAULTS, HubMotion, simulate_prescribed
 
@@ -115,7 +119,12 @@ def spinup_cmd(
     scenario = load_config(config)
     spec = scenario.model_spec(PRESCRIBED_DEFAULTS, n_modes=modes, kinetics=kinetics,
                                nonlinearity=nonlinearity)
+    if motion is not Motion.slew:  # a tip at the speed of sound is no beam (1e308 overflowed the run)
+        check_hub_rate(scenario.device, value, "--omega-s")
     plant = Plant.from_device(scenario.device, spec)
+    if motion is not Motion.constant_rate:
+        check_horizon(t_ramp, "--t-ramp", plant.model.omega1, "15")
+    check_horizon(t_end, "--t-end", plant.model.omega1, "20")
     ds = simulate_prescribed(plant, HubMotion(motion.value, value, t_ramp), t_end, options=opts)
     fig = None
     if plot is not None:
@@ -141,4 +150,5 @@ def spinup_cmd(
     }
     print_summary(summary, as_json, width=22, skip=("motion",))
     if not Status.of(ds).success:
-        raise CliExitError(4, f"spin-up ended with status {a['status']}: {a['message']}")
+        raise CliExitError(4, f"spin-up ended with status {a['status']}: "
+                              f"{flag_advice(a['message'], command_flags())}")

@@ -19,7 +19,7 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from microbeam.cli.common import CliExitError, JsonOpt, console, print_json
+from microbeam.cli.common import CliExitError, JsonOpt, console, output_dir, print_json
 
 __all__ = ["EXIT_NOT_CERTIFIED", "EXIT_NOT_SETTLED", "study_cmd", "study_exit_status"]
 
@@ -73,12 +73,11 @@ def study_cmd(
     runs, and compared at the same budget with the paper's gains, LQR and a robust static state
     feedback. Writes study.json, report.html, the figures and the confirmation datasets in --out.
     """
-    from microbeam.io import check_output_dir
     from microbeam.study.run import STAGES_DIR, run_study
     from microbeam.study.spec import load_study
 
     spec = load_study(study_file)
-    out = check_output_dir(out, flag="--out", what="the study's files (a directory)")
+    out = output_dir(out, "--out", "the study's files (a directory)")
     if restart and (out / STAGES_DIR).is_dir():
         shutil.rmtree(out / STAGES_DIR)
     study = run_study(spec, out, progress=progress and not as_json)

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from microbeam.cli.common import JsonOpt, output_dir, print_json, say
+from microbeam.cli.common import JsonOpt, count_option, output_dir, print_json, say
 from microbeam.errors import Interrupted
 
 __all__ = ["sweep_cmd"]
@@ -21,7 +21,7 @@ def sweep_cmd(
                                             "recomputed), then compute only its pending chunks.")
     ] = False,
     workers: Annotated[
-        int | None, typer.Option("--workers", help="Numba threads of the in-process runner.")
+        int | None, count_option("--workers", "Numba threads of the in-process runner.")
     ] = None,
     scheduler: Annotated[
         str | None, typer.Option("--scheduler", help="Address of a running Dask scheduler (tcp://host:8786).")

@@ -24,6 +24,7 @@ from microbeam.cli.common import (
     KineticsOpt,
     NonlinearityOpt,
     console,
+    count_option,
     output_file,
     print_json,
 )
@@ -95,13 +96,13 @@ def tune_cmd(
     ] = None,
     modes: Annotated[
         int | None,
-        typer.Option("--modes", help="Modes N of the plant (default: model.modes of the config, else 1)."),
+        count_option("--modes", "Modes N of the plant (default: model.modes of the config, else 1)."),
     ] = None,
     design_modes: Annotated[
         int,
-        typer.Option(
+        count_option(
             "--design-modes",
-            help="Modes K of the design: 1 = the paper's CL (abar, epsbar, omegabar); K > 1 = the "
+            "Modes K of the design: 1 = the paper's CL (abar, epsbar, omegabar); K > 1 = the "
             "N-mode CL of docs/nmode.md.",
         ),
     ] = 1,
@@ -167,10 +168,10 @@ def tune_cmd(
         ),
     ] = None,
     maxiter: Annotated[
-        int | None, typer.Option("--maxiter", help="Generations of differential evolution.")
+        int | None, count_option("--maxiter", "Generations of differential evolution.")
     ] = None,
     restarts: Annotated[
-        int, typer.Option("--restarts", help="Independent searches; the best is kept.")
+        int, count_option("--restarts", "Independent searches; the best is kept.")
     ] = 3,
     kinetics: KineticsOpt = None,
     nonlinearity: NonlinearityOpt = None,
@@ -184,9 +185,9 @@ def tune_cmd(
     ] = True,
     proof_boxes: Annotated[
         int | None,
-        typer.Option(
+        count_option(
             "--proof-boxes",
-            help="Budget of sub-boxes of each proved loop (default DEFAULT_PROOF_BOXES of "
+            "Budget of sub-boxes of each proved loop (default DEFAULT_PROOF_BOXES of "
             "microbeam.control.tune.proof); a proof not finished within it is undecided.",
         ),
     ] = None,
