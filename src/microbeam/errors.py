@@ -7,6 +7,8 @@ and how to fix it. The classes subclass the closest built-in so that generic
 
 from __future__ import annotations
 
+import re
+
 __all__ = [
     "ConfigError",
     "ConvergenceError",
@@ -19,6 +21,7 @@ __all__ = [
     "StoreMismatchError",
     "UnitError",
     "short_repr",
+    "tidy_message",
 ]
 
 #: At most this many characters of a user's input are echoed in a message (issue 24).
@@ -44,6 +47,36 @@ def short_repr(value: object, limit: int = ECHO_LIMIT) -> str:
     if len(text) <= limit:
         return text
     return f"{text[:limit]}... ({len(text)} characters)"
+
+
+#: A negative zero as Python prints it (``-0``, ``-0.0``, ``-0.000e+00``), not part of a longer number.
+_NEGATIVE_ZERO = re.compile(r"(?<![\w.])-0(?:\.0*)?(?:e[+-]?0+)?(?![\w.])")
+#: A run of non-blank characters longer than :data:`ECHO_LIMIT` (echoed input).
+_LONG_RUN = re.compile(rf"\S{{{ECHO_LIMIT + 1},}}")
+
+
+def tidy_message(message: str, limit: int = ECHO_LIMIT) -> str:
+    """One line of a message as the command line prints it (issue 24).
+
+    Blanks (newlines included) are collapsed to single spaces, a negative zero prints as ``0``, and
+    a word longer than ``limit`` characters (echoed input: a 5 MB number, a 300-character name) is
+    cut to its first ``limit`` characters and ``... (N characters)``.
+
+    Parameters
+    ----------
+    message : str
+        The message.
+    limit : int, optional
+        Characters kept of one word.
+
+    Returns
+    -------
+    str
+        The tidy line.
+    """
+    line = " ".join(message.split())
+    line = _NEGATIVE_ZERO.sub("0", line)
+    return _LONG_RUN.sub(lambda m: f"{m[0][:limit]}... ({len(m[0])} characters)", line)
 
 
 class MicrobeamError(Exception):

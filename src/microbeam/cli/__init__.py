@@ -40,7 +40,7 @@ from microbeam.cli.study_cmd import study_cmd
 from microbeam.cli.sweep_cmd import sweep_cmd
 from microbeam.cli.tune_cmd import tune_cmd
 from microbeam.cli.warmup_cmd import warmup_cmd
-from microbeam.errors import GainConditionError, MicrobeamError
+from microbeam.errors import GainConditionError, MicrobeamError, tidy_message
 
 try:  # typer >= 0.20 vendors click as typer._click; older releases use click itself
     from typer import _click as click
@@ -151,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         return _fail(EXIT_INTERRUPTED, "interrupted (Ctrl-C): nothing was written.")
     except CliExitError as exc:  # the command's own message (design lists violated conditions)
-        sys.stderr.write(f"microbeam: {exc}\n")
+        sys.stderr.write("".join(f"microbeam: {tidy_message(line)}\n" if i == 0 else f"{tidy_message(line)}\n"
+                                 for i, line in enumerate(str(exc).splitlines() or [""])))
         return exc.code
     except GainConditionError as exc:
         return _fail(3, f"invalid gains: {exc}")
@@ -166,5 +167,5 @@ def main(argv: list[str] | None = None) -> int:
 
 def _fail(code: int, message: str) -> int:
     """Write ``microbeam: message`` as one line on stderr; return ``code``."""
-    sys.stderr.write("microbeam: " + " ".join(message.split()) + "\n")
+    sys.stderr.write("microbeam: " + tidy_message(message) + "\n")
     return code

@@ -75,6 +75,7 @@ __all__ = [
     "working",
     "write_figure",
     "write_outputs",
+    "written",
     "wrote",
 ]
 
@@ -168,6 +169,11 @@ def wrote(path: str | Path) -> str:
     """Record that ``path`` was written completely (for the interrupt message); return it as str."""
     _WRITTEN.append(str(path))
     return str(path)
+
+
+def written() -> list[str]:
+    """The files the running command has written completely so far (:func:`wrote`)."""
+    return list(_WRITTEN)
 
 
 def _kept(exc: KeyboardInterrupt) -> str:

@@ -46,6 +46,7 @@ from microbeam.cli.common import (
     say,
     scenario_model,
     write_outputs,
+    written,
     wrote,
 )
 from microbeam.cli.gains_input import (
@@ -57,6 +58,8 @@ from microbeam.cli.gains_input import (
     design_from_cli,
     gains_from_flags,
 )
+from microbeam.errors import Interrupted, short_repr
+from microbeam.resultset import MANIFEST
 
 __all__ = ["ControllerKind", "reproduce_cmd", "simulate_cmd", "step_estimate"]
 
@@ -281,29 +284,66 @@ def simulate_cmd(
                               f"(flags: --t-end, --max-steps, --rtol, --bound)")
 
 
+def _check_targets(out: Path, names: list[str]) -> None:
+    """Refuse, before any work, a result directory in which a file to be written is a directory
+    (``DIR/summary.json`` made by hand failed after all the work)."""
+    for name in names:
+        target = out / name
+        if target.is_dir() and not target.is_symlink():
+            raise CliExitError(2, f"error: --out {str(out)!r}: {str(target)!r} is a directory, but reproduce "
+                                  f"writes the file {name} there; remove or rename it, or choose another "
+                                  f"--out.")
+
+
 def reproduce_cmd(
     out: Annotated[Path, typer.Option("--out", help="Output directory (created if missing).")] = Path("out"),
     kinetics: Annotated[str, typer.Option("--kinetics", help="Kinetic energy of the plant the claims are "
                                           "judged on: paper (eq. 2), conventional, full.")] = "paper",
     nonlinearity: Annotated[str, typer.Option("--nonlinearity", help="Cubic of that plant: stretching "
                                               "(eq. 1), inextensible, linear.")] = "stretching",
+    strict: Annotated[bool, typer.Option("--strict", help="Exit with status 3 when a claim does not hold "
+                                         "(all_hold false in summary.json), e.g. for CI.")] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Reproduce Figures 2-4 of the paper with summary.json listing every claim of section 5.
 
     The controller is designed on the paper's model; --kinetics/--nonlinearity judge the same
-    claims on another plant (docs/high_fidelity.md).
+    claims on another plant (docs/high_fidelity.md). The files are written whether the claims hold
+    or not; --strict makes a claim that does not hold exit status 3.
     """
     from microbeam.model.spec import ModelSpec
     from microbeam.paper import reproduce as rp  # looked up at call time (tests replace its functions)
 
     output_dir(out, "--out", "a directory of figures and datasets")
+    _check_targets(out, rp.reproduction_file_names())
     ModelSpec(kinetics=kinetics, nonlinearity=nonlinearity)  # refuses a bad name before any work
-    summary = rp.reproduce(out, progress=not as_json, on_write=wrote, kinetics=kinetics,
-                           nonlinearity=nonlinearity)
+    try:
+        summary = rp.reproduce(out, progress=not as_json, on_write=wrote, kinetics=kinetics,
+                               nonlinearity=nonlinearity)
+    except KeyboardInterrupt:
+        files = written()
+        if not files:
+            raise
+        names = ", ".join(repr(Path(f).name) for f in files)
+        raise Interrupted(
+            f"kept {len(files)} complete file(s) in {str(out)!r} ({names}), but the set is incomplete (no "
+            f"{MANIFEST}; microbeam.resultset.check_result_set says so); run the same command again to write "
+            f"the whole set") from None
     if as_json:
         print_json(summary)
-        return
+    else:
+        _print_reproduction(summary, out)
+    if strict and not summary["all_hold"]:
+        failed = [c for c in summary["claims"] if not c["holds"]]
+        names = "; ".join(f"{c['figure']}: {c['claim']}" for c in failed)
+        raise CliExitError(3, f"--strict: {len(failed)} of {len(summary['claims'])} claims do not hold "
+                              f"(all_hold false in {str(out / 'summary.json')!r}): {short_repr(names)}")
+
+
+def _print_reproduction(summary: dict, out: Path) -> None:
+    """The text output of ``reproduce``: the main lines and the count of claims that hold."""
+    from microbeam.paper import reproduce as rp
+
     for line in rp.main_summary_lines(summary):
         say(line, soft_wrap=True)
     n_hold = sum(c["holds"] for c in summary["claims"])

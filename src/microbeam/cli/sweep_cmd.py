@@ -2,15 +2,36 @@
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from microbeam.cli.common import JsonOpt, count_option, output_dir, print_json, say
-from microbeam.errors import Interrupted
+from microbeam.errors import Interrupted, ParameterError
 
-__all__ = ["sweep_cmd"]
+__all__ = ["resume_command", "sweep_cmd"]
+
+
+def resume_command(spec: Path, store: Path, device: str | None = None) -> str:
+    """The command that resumes a sweep, shell-quoted (a spec path with a space pastes as one word)."""
+    words = ["microbeam", "sweep", str(spec), "--store", str(store), "--resume"]
+    if device is not None:
+        words += ["--device", device]
+    return shlex.join(words)
+
+
+def _require_gpu(what: str) -> None:
+    """Refuse a GPU sweep on a machine without a CUDA GPU before the store is created (it was left empty)."""
+    from microbeam.integrate.gpu import gpu_available
+
+    if not gpu_available():
+        raise ParameterError(
+            f"{what} needs a CUDA GPU, but none is available here (numba.cuda.is_available() is False); "
+            f"nothing was created. Run on a machine with an NVIDIA GPU (pip install -e .[gpu]), set "
+            f"NUMBA_ENABLE_CUDASIM=1 for the simulator (slow), or use --device cpu."
+        )
 
 
 def sweep_cmd(
@@ -49,6 +70,8 @@ def sweep_cmd(
     sp = load_spec(spec)
     if device is not None:
         sp = sp.with_device(device)
+    if sp.device == "gpu" and scheduler is None:  # workers of a running scheduler may have the GPU
+        _require_gpu("--device gpu" if device is not None else f"{spec}: solver.device = 'gpu'")
     try:
         report = run_sweep(
             sp, store, resume=resume, workers=workers, cluster=cluster, scheduler=scheduler, progress=progress
@@ -56,7 +79,7 @@ def sweep_cmd(
     except SweepInterrupted as exc:
         raise Interrupted(f"{exc.committed} of {exc.n_chunks} chunks ({exc.samples_committed} of "
                           f"{exc.n_samples} samples) are committed in {str(store)!r}; resume with: "
-                          f"microbeam sweep {spec} --store {store} --resume") from None
+                          f"{resume_command(spec, store, device)}") from None
     if as_json:
         print_json(report.to_dict())
         return

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from microbeam.integrate.status import Status
+from microbeam.paper.measures import energy_drift
 
 __all__ = ["plant_label", "plot_figure4", "plot_response", "response_units", "si_prefix"]
 
@@ -159,10 +160,10 @@ def plot_response(ds: xr.Dataset, axes: Sequence | None = None, *, title: str | 
         c.semilogy(t, np.abs(e) / fe, lw=0.8, label=label)
     else:
         c.plot(t, e / fe, lw=0.8, label=label)
-        rel = (e.max() - e.min()) / max(abs(e[0]), 1e-300) if e.size else 0.0
+        rel = energy_drift(e)  # the drift summary.json reports, max |E - E0| / E0
         if e.size > 1 and rel < 1e-3:  # constant energy: show the band instead of a flat line at offset
             c.set_ylim((e[0] / fe) * (1 - 5e-3), (e[0] / fe) * (1 + 5e-3))
-            c.text(0.02, 0.05, f"relative drift {rel:.1e}", transform=c.transAxes)
+            c.text(0.02, 0.05, f"relative drift max|E - E0|/E0 = {rel:.2e}", transform=c.transAxes)
     c.set(xlabel=f"time t [{ut}]", ylabel=rf"closed-loop energy $\hat E$ [{ue}]",
           title="(c) total energy of the closed loop")
     d.plot(qf / fq, qd / fv, lw=0.6, label=label)

@@ -16,7 +16,7 @@ from microbeam.control.lagrangian import ControlledLagrangian, design_controlled
 from microbeam.docstrings import filldoc
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
-from microbeam.paper.measures import envelope_rate, two_frequency_fit
+from microbeam.paper.measures import energy_drift, envelope_rate, two_frequency_fit
 from microbeam.robustness.calibration import critical_lower_length
 from microbeam.robustness.critical import critical_perturbations
 from microbeam.simulate import simulate
@@ -72,7 +72,7 @@ def figure2_run(model, plant, x0, gains, s) -> tuple[xr.Dataset, list[dict]]:
     c2 = design_controlled_lagrangian(model, gains.replace(omegabar=0.0))
     ds = simulate(plant, c2, x0, s.t_fig2, options=s.options, n_save=s.n_save)
     e = ds.energy.values
-    drift = float(np.max(np.abs(e - e[0])) / e[0])
+    drift = energy_drift(e)
     centre = float(np.max(np.abs(linearize(plant, c2).eigenvalues.real)) / model.omega1)
     w_lin = np.sort(np.abs(linearize(plant, c2).eigenvalues.imag))[::2]  # the centre's two frequencies
     fit = two_frequency_fit(ds, w_lin)

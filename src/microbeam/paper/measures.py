@@ -1,5 +1,6 @@
 """Measures of a simulated response that the claims of section 5 rest on (``microbeam.paper.reproduce``).
 
+* :func:`energy_drift` - max |E(t) - E(0)| / |E(0)| of the closed-loop energy (Figure 2c and its claim);
 * :func:`envelope_rate` - exponential growth or decay rate of the q_f envelope (Figure 4);
 * :func:`two_frequency_fit` - q_f(t) as the sum of two sinusoids of fitted frequencies (Figure 2d):
   the undamped closed loop is a centre with two frequencies, so its trajectory fills a band of
@@ -15,7 +16,30 @@ import numpy as np
 import xarray as xr
 from scipy.optimize import least_squares
 
-__all__ = ["TwoFrequencyFit", "envelope_rate", "two_frequency_fit"]
+__all__ = ["TwoFrequencyFit", "energy_drift", "envelope_rate", "two_frequency_fit"]
+
+
+def energy_drift(energy) -> float:
+    """Relative drift of a conserved energy: max |E(t) - E(0)| / |E(0)| (nondimensional).
+
+    The one definition of the drift of Figure 2(c) (eq. 21: without damping injection the shaped
+    energy E-hat is conserved): its claim in ``summary.json`` and the figure's label both use it.
+
+    Parameters
+    ----------
+    energy : array_like
+        E(t) at the saved times [J].
+
+    Returns
+    -------
+    float
+        The drift; 0 for fewer than two samples, inf when E(0) = 0 and E changes.
+    """
+    e = np.asarray(energy, dtype=float)
+    if e.size < 2:
+        return 0.0
+    change = float(np.max(np.abs(e - e[0])))
+    return change / abs(float(e[0])) if e[0] != 0 else (0.0 if change == 0 else float("inf"))
 
 
 def envelope_rate(ds: xr.Dataset, *, max_amplitude: float | None = None) -> float:

@@ -58,6 +58,7 @@ __all__ = [
     "main_summary_lines",
     "reproduce",
     "reproduction_figures",
+    "reproduction_file_names",
     "run_reproduction",
     "write_reproduction",
 ]
@@ -262,7 +263,8 @@ def write_reproduction(result: Reproduction, out: str | Path, *,
                 on_write(str(f))
 
     for stem, fig in reproduction_figures(result).items():
-        done(save_figure(fig, out / stem))
+        for fmt in ("png", "pdf"):  # each file reported once complete (an interrupt lists it)
+            done(save_figure(fig, out / stem, formats=(fmt,)))
     for stem, ds in result.datasets.items():
         write_netcdf_atomic(ds, out / f"{stem}.nc")  # figure4_-0.06.nc: the sign is kept
         done([str(out / f"{stem}.nc")])
@@ -275,6 +277,22 @@ def write_reproduction(result: Reproduction, out: str | Path, *,
         on_write(str(out / "report.html"))
     finish_result_set(out, [*files, out / "summary.json", out / "report.html"], kind="reproduce")
     return summary
+
+
+def reproduction_file_names() -> list[str]:
+    """The names of every file :func:`write_reproduction` writes into its directory (checked before work).
+
+    Returns
+    -------
+    list of str
+        Figures (``.png``, ``.pdf``), datasets (``.nc``), ``summary.json``, ``report.html`` and
+        ``MANIFEST.json``.
+    """
+    from microbeam.resultset import MANIFEST
+
+    figures = [f"figure{k}.{ext}" for k in (2, 3, 4) for ext in ("png", "pdf")]
+    datasets = ["figure2.nc", "figure3.nc", *(f"figure4_{dl:+.2f}.nc" for dl in FIG4_LENGTH_ERRORS)]
+    return [*figures, *datasets, *REPRODUCTION_MARKERS, MANIFEST]
 
 
 def reproduction_figures(result: Reproduction) -> dict:
