@@ -466,13 +466,11 @@ _COPIES = 6
 
 
 def memory_budget() -> int:
-    """Bytes a command may plan to hold at once: half the machine's physical memory."""
-    import os
+    """Bytes a command may plan to hold at once: :func:`microbeam.sizing.memory_limit` (half the
+    machine's physical memory)."""
+    from microbeam.sizing import memory_limit
 
-    try:
-        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2)
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
-        return 4 * 2**30
+    return memory_limit()
 
 
 def plants_per_batch(n_modes: int) -> int:
@@ -502,6 +500,9 @@ def check_batch_memory(n_modes: int, batch: int, what: str, fix: str) -> None:
                               f"once (each holds (N+1)^4 cubic coefficients), more than the budget of "
                               f"{memory_budget() / 2**30:.3g} GB (half this machine's memory); {fix} "
                               f"(at most {fit} such plants fit).")
+    from microbeam.sizing import warn_memory
+
+    warn_memory(need, f"{what} of N = {n_modes} modes", fix, memory_budget())
 
 
 #: Shortest horizon a command accepts, as a fraction of the first period 2 pi / omega_1 of its plant.
