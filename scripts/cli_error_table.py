@@ -137,7 +137,26 @@ CASES: list[tuple[str, list[str]]] = [
     ("study: a range that is not [lo, hi]", ["study", "badrange.toml", "--out", "st"]),
     ("study --out names a file", ["study", "study.toml", "--out", "afile"]),
     ("study: a missing study file", ["study", "none.toml", "--out", "st"]),
+    # --- the soft cases of issue 24 ------------------------------------------------------------
+    ("a count above int64", ["simulate", "--max-steps", "1e20"]),
+    ("a count that is not a whole number", ["simulate", "--max-steps", "1.5"]),
+    ("horizon below a thousandth of the first period (subnormal)", ["simulate", "--t-end", "1e-320"]),
+    ("horizon infinite", ["simulate", "--t-end", "inf"]),
+    ("initial state not finite", ["simulate", "--q-f0", "nan"]),
+    ("output name too long for the file system", ["simulate", "--out", "LONGNAME.nc"]),
+    ("spin-up rate beyond the speed of sound", ["spinup", "--omega-s", "1e308", "--t-ramp", "15"]),
+    ("spin-up ramp below a thousandth of the first period",
+     ["spinup", "--omega-s", "10", "--t-ramp", "1e-300"]),
+    ("reproduce onto a directory named summary.json", ["reproduce", "--out", "rdir"]),
+    ("GPU sweep on a machine without a GPU", ["sweep", "spec.toml", "--store", "g.zarr", "--device", "gpu"]),
+    ("a negative zero is printed as 0", ["simulate", "--bound", "-0"]),
+    ("a 5000-character method name (cut)", ["simulate", "--method", "LONGWORD"]),
 ]
+
+#: Cases run as on a machine without a CUDA GPU (``gpu_available`` is False), whatever this one has.
+WITHOUT_GPU = {"GPU sweep on a machine without a GPU"}
+#: Placeholders of long arguments: a 300-character file name, a 5000-character word.
+LONG = {"LONGNAME": "n" * 300, "LONGWORD": "x" * 5000}
 
 
 def read_only_dir(tmp: Path) -> Path:
@@ -183,16 +202,23 @@ def prepare(tmp: Path) -> Path:
     (tmp / "damaged.zarr" / "status" / "c" / "0").write_bytes(b"")
     shutil.rmtree(tmp / "nocommits.zarr" / "chunk_commits")
     (tmp / ".fresh.zarr.k1ll3d.creating").mkdir()  # a creation killed before it could rename
+    (tmp / "rdir" / "summary.json").mkdir(parents=True)  # where reproduce writes a file
     return read_only_dir(tmp)
 
 
-def run_case(argv: list[str], ro: Path) -> tuple[int, str]:
+def run_case(argv: list[str], ro: Path, without_gpu: bool = False) -> tuple[int, str]:
     """Exit status and the message: the stderr line, or for a success the line that reports it."""
+    from unittest import mock
+
     from microbeam.cli import main
 
     args = [a.replace("RO", str(ro)) for a in argv]
+    for key, value in LONG.items():
+        args = [a.replace(key, value) for a in args]
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    no_gpu = mock.patch("microbeam.integrate.gpu.gpu_available", lambda: False) if without_gpu else (
+        contextlib.nullcontext())
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), no_gpu:
         code = main([*args, "--no-progress"] if args[0] == "sweep" else args)
     lines = [ln.strip() for ln in err.getvalue().splitlines() if ln.strip()]
     if code == 3:  # design lists every violated condition on a line of its own
@@ -216,7 +242,7 @@ def table() -> list[tuple[str, str, int, str]]:
         try:
             ro = prepare(tmp)
             for case, argv in CASES:
-                code, message = run_case(argv, ro)
+                code, message = run_case(argv, ro, case in WITHOUT_GPU)
                 rows.append((case, "microbeam " + " ".join(argv), code, message))
         finally:
             os.chdir(old)

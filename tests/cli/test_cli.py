@@ -69,7 +69,7 @@ def test_model_theory_and_length_scale(run, model):
     ("args", "needle"),
     [
         (["model", "--bogus"], "--bogus"),
-        (["model", "--modes", "0"], "n_modes = 0"),
+        (["model", "--modes", "0"], "'--modes': 0 must be a whole number >= 1"),
         (["model", "--modes", "two"], "--modes"),
         (["model", "--theory", "nonlocal"], "Unknown theory 'nonlocal'"),
         (["design", "--a", "1", "1"], "--a"),

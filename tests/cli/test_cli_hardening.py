@@ -265,7 +265,7 @@ def test_simulate_has_max_steps_bound_theory_and_length_scale(run_json, run):
     assert json.loads(out)["status"] == "max_steps"
     assert "maximum number of steps (200)" in err and "--max-steps" in err
     code, out, err = run("simulate", "--max-steps", "0")
-    assert code == 2 and "max_steps = 0" in err
+    assert code == 2 and "'--max-steps': 0 must be a whole number >= 1" in err
 
 
 # ------------------------------------------------------------------------------------------------

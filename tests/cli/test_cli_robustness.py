@@ -112,7 +112,7 @@ def test_robustness_bad_grid(cli_error):
 
 def test_robustness_bad_modes(cli_error):
     cli_error(["robustness", "--param", "length", "--modes", "0"], 2,
-              "n_modes = 0 must be a positive integer")
+              "'--modes': 0 must be a whole number >= 1")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -177,7 +177,7 @@ def test_montecarlo_bad_bounds(cli_error):
 
 def test_montecarlo_bad_samples(cli_error):
     cli_error(["montecarlo", "--param", "length=normal:0.01", "--samples", "0"], 2,
-                 "n_samples = 0 must be a positive integer")
+                 "'--samples': 0 must be a whole number >= 1")
 
 
 def test_montecarlo_bad_interval(cli_error):
@@ -214,7 +214,7 @@ def test_spillover_unknown_parameter(cli_error):
 
 
 def test_spillover_bad_max_modes(cli_error):
-    cli_error(["spillover", "--max-modes", "0"], 2, "--max-modes 0 must be >= 1")
+    cli_error(["spillover", "--max-modes", "0"], 2, "'--max-modes': 0 must be a whole number >= 1")
 
 
 def test_spillover_bad_t_end(cli_error):

@@ -49,7 +49,7 @@ BAD = [
     (["{spec}", "--store", "{tmp}/a.zarr", "--cluster", "local:x"], "write local:N"),
     (["{spec}", "--store", "{tmp}/a.zarr", "--cluster", "local:2", "--scheduler", "tcp://h:1"], "both given"),
     (["{spec}", "--store", "{tmp}/a.zarr", "--cluster", "local:2", "--workers", "2"], "cannot be combined"),
-    (["{spec}", "--store", "{tmp}/a.zarr", "--workers", "0"], "--workers 0 must be an integer"),
+    (["{spec}", "--store", "{tmp}/a.zarr", "--workers", "0"], "'--workers': 0 must be a whole number >= 1"),
     (["{spec}", "--store", "{tmp}/exists.zarr"], "already exists; pass --resume"),
     (["{other}", "--store", "{tmp}/exists.zarr", "--resume"], "differ in dimensions.abar2"),
     (["{spec}", "--store", "{tmp}/plain", "--resume"], "is not a microbeam sweep store"),

@@ -115,7 +115,8 @@ _ARGV: list[str] | None = None
 
 #: Flags that take an output path, with an example (``--out ''`` wrote into the current directory).
 _PATH_FLAGS = {"--out": "out", "--store": "results.zarr", "--plot": "plot.png", "--mat": "model.mat",
-               "--config": "device.toml", "--gains-file": "gains.json"}
+               "--config": "device.toml", "--gains-file": "gains.json", "--figure": "box.png",
+               "--gains-out": "gains.json"}
 
 
 def _empty_path_flag(argv: list[str]) -> str | None:
@@ -151,8 +152,9 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         return _fail(EXIT_INTERRUPTED, "interrupted (Ctrl-C): nothing was written.")
     except CliExitError as exc:  # the command's own message (design lists violated conditions)
-        sys.stderr.write("".join(f"microbeam: {tidy_message(line)}\n" if i == 0 else f"{tidy_message(line)}\n"
-                                 for i, line in enumerate(str(exc).splitlines() or [""])))
+        first, *rest = str(exc).splitlines() or [""]  # design: one violated condition per indented line
+        sys.stderr.write(f"microbeam: {tidy_message(first)}\n"
+                         + "".join(f"{ln[:len(ln) - len(ln.lstrip())]}{tidy_message(ln)}\n" for ln in rest))
         return exc.code
     except GainConditionError as exc:
         return _fail(3, f"invalid gains: {exc}")
