@@ -45,7 +45,7 @@ def refused(r: subprocess.CompletedProcess, *needles: str) -> str:
 @pytest.mark.parametrize(("text", "value"), [("1e6", 10**6), ("1_000", 1000), ("7", 7), ("2.0", 2),
                                              (str(INT64_MAX), INT64_MAX), ("9.2e18", 92 * 10**17)])
 def test_a_count_reads_whole_numbers_and_float_literals(text, value):
-    from microbeam.cli.common import parse_count
+    from microbeam.cli.checks import parse_count
 
     assert parse_count(text) == value
 
@@ -58,7 +58,7 @@ def test_a_count_reads_whole_numbers_and_float_literals(text, value):
 def test_a_count_out_of_range_is_refused_with_the_limit(text, needle):
     import typer
 
-    from microbeam.cli.common import parse_count
+    from microbeam.cli.checks import parse_count
 
     with pytest.raises(typer.BadParameter, match=None) as info:
         parse_count(text)

@@ -82,7 +82,7 @@ def test_spinup_at_1e308_rad_s_is_refused_before_work_naming_only_its_flags():
 
 @pytest.mark.parametrize("command", ["simulate", "spinup", "implement"])
 def test_every_outcome_message_names_only_flags_the_command_has(command):
-    from microbeam.cli.common import flag_advice
+    from microbeam.cli.checks import flag_advice
     from microbeam.integrate.status import Status
 
     flags = _flags()[command]

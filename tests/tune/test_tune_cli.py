@@ -136,7 +136,10 @@ def test_tune_nmode_family(run_json):
             ("--uncertainty", "length=0.1", "--bounds", "epsbar"),
             ("--bounds item 'epsbar' must be NAME=LO:HI",),
         ),
-        (("--uncertainty", "length=0.1", "--design-modes", "0"), ("'--design-modes': 0 must be a whole number >= 1",)),
+        (
+            ("--uncertainty", "length=0.1", "--design-modes", "0"),
+            ("'--design-modes': 0 must be a whole number >= 1",),
+        ),
         (
             ("--uncertainty", "length=0.1", "--min-damping", "2"),
             ("min_damping_ratio = 2.0 must lie in (0, 1)",),

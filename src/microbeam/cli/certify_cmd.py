@@ -12,12 +12,12 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
+from microbeam.cli.checks import count_option
 from microbeam.cli.common import (
     CliExitError,
     ConfigOpt,
     JsonOpt,
     console,
-    count_option,
     output_figure,
     print_json,
     scenario_model,

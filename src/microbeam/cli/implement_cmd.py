@@ -17,6 +17,7 @@ from typing import Annotated
 
 import typer
 
+from microbeam.cli.checks import check_finite, check_horizon, command_flags, count_option, flag_advice
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
     CliExitError,
@@ -25,11 +26,6 @@ from microbeam.cli.common import (
     JsonOpt,
     KineticsOpt,
     ModesOpt,
-    check_finite,
-    check_horizon,
-    command_flags,
-    count_option,
-    flag_advice,
     output_figure,
     output_file,
     print_json,

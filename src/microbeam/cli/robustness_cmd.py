@@ -11,6 +11,7 @@ from typing import Annotated
 
 import typer
 
+from microbeam.cli.checks import count_option
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
     ConfigOpt,
@@ -20,7 +21,6 @@ from microbeam.cli.common import (
     NonlinearityOpt,
     check_batch_memory,
     console,
-    count_option,
     output_figure,
     output_file,
     plant_modes,

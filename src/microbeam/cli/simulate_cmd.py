@@ -17,6 +17,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from microbeam.cli.checks import check_finite, check_horizon, command_flags, count_option, flag_advice
 from microbeam.cli.common import (
     DEFAULT_CLI_METHOD,
     NETCDF_SUFFIXES,
@@ -32,11 +33,6 @@ from microbeam.cli.common import (
     ModesOpt,
     NonlinearityOpt,
     RtolOpt,
-    check_finite,
-    check_horizon,
-    command_flags,
-    count_option,
-    flag_advice,
     output_dir,
     output_figure,
     output_file,

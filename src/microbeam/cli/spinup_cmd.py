@@ -17,6 +17,7 @@ from typing import Annotated
 
 import typer
 
+from microbeam.cli.checks import check_horizon, command_flags, flag_advice
 from microbeam.cli.common import (
     DEFAULT_CLI_METHOD,
     NETCDF_SUFFIXES,
@@ -29,9 +30,6 @@ from microbeam.cli.common import (
     MethodOpt,
     ModesOpt,
     RtolOpt,
-    check_horizon,
-    command_flags,
-    flag_advice,
     output_figure,
     output_file,
     print_summary,

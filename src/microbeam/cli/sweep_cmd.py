@@ -8,7 +8,13 @@ from typing import Annotated
 
 import typer
 
-from microbeam.cli.common import JsonOpt, count_option, output_dir, print_json, say
+from microbeam.cli.checks import count_option
+from microbeam.cli.common import (
+    JsonOpt,
+    output_dir,
+    print_json,
+    say,
+)
 from microbeam.errors import Interrupted, ParameterError
 
 __all__ = ["resume_command", "sweep_cmd"]

@@ -17,6 +17,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
+from microbeam.cli.checks import count_option
 from microbeam.cli.common import (
     CliExitError,
     ConfigOpt,
@@ -24,7 +25,6 @@ from microbeam.cli.common import (
     KineticsOpt,
     NonlinearityOpt,
     console,
-    count_option,
     output_file,
     print_json,
 )
