@@ -168,6 +168,16 @@ def test_ctrl_c_during_reproduce_lists_the_files_it_wrote(tmp_path):
     assert check_result_set(out)  # not taken for complete
 
 
+def test_reproduce_strict_exit_status_is_that_of_summary_json(tmp_path):
+    """A real run: exit 3 exactly when summary.json says ``all_hold: false`` (whichever it is here)."""
+    r = cli("reproduce", "--out", tmp_path / "o", "--strict", "--json")
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert json.loads(r.stdout)["all_hold"] == summary["all_hold"]
+    assert r.returncode == (0 if summary["all_hold"] else 3), r.stderr
+    if not summary["all_hold"]:
+        assert r.stderr.count("\n") == 1 and "--strict:" in r.stderr and "do not hold" in r.stderr
+
+
 @pytest.mark.parametrize("holds", [True, False])
 def test_reproduce_strict_exits_3_exactly_when_a_claim_does_not_hold(run, tmp_path, monkeypatch, holds):
     claims = [{"figure": "2", "claim": "energy conserved", "holds": True, "basis": "independent"},

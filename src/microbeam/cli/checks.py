@@ -92,6 +92,7 @@ def count_option(flag: str, help: str, minimum: int = 1) -> Any:
     ``minimum`` enforced, the flag named in the message)."""
     return typer.Option(flag, help=help, parser=lambda v: parse_count(v, minimum), metavar="INTEGER")
 
+
 #: Advice of an integration outcome (``microbeam.integrate.Status.message``) that names a solver
 #: parameter: ``raise bound``, ``increase max_steps``, ``loosen rtol/atol`` (with a ``to``/``if`` tail).
 _ADVICE = re.compile(r"(?P<verb>raise|lower|increase|loosen) (?P<name>rtol/atol|max_steps|bound|rtol)\b"
@@ -138,6 +139,7 @@ def flag_advice(message: str, flags: Collection[str]) -> str:
         if not n:
             out = out.replace("\0", "", 1)
     return re.sub(r"(;|,|,? so) *(?=\.)", "", out)
+
 
 #: Characters the atomic writers add to a name: ``.NAME.XXXXXXXX.tmp`` (files) and
 #: ``.NAME.XXXXXXXX.creating`` (sweep stores).

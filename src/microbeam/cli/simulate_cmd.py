@@ -8,9 +8,11 @@ horizon the step budget cannot cover (:func:`step_estimate`, docs/cli.md).
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -313,18 +315,12 @@ def reproduce_cmd(
     output_dir(out, "--out", "a directory of figures and datasets")
     _check_targets(out, rp.reproduction_file_names())
     ModelSpec(kinetics=kinetics, nonlinearity=nonlinearity)  # refuses a bad name before any work
+    had_set, start = (out / MANIFEST).is_file(), time.time()
     try:
         summary = rp.reproduce(out, progress=not as_json, on_write=wrote, kinetics=kinetics,
                                nonlinearity=nonlinearity)
     except KeyboardInterrupt:
-        files = written()
-        if not files:
-            raise
-        names = ", ".join(repr(Path(f).name) for f in files)
-        raise Interrupted(
-            f"kept {len(files)} complete file(s) in {str(out)!r} ({names}), but the set is incomplete (no "
-            f"{MANIFEST}; microbeam.resultset.check_result_set says so); run the same command again to write "
-            f"the whole set") from None
+        raise Interrupted(_interrupted_reproduction(out, had_set, start)) from None
     if as_json:
         print_json(summary)
     else:
@@ -334,6 +330,27 @@ def reproduce_cmd(
         names = "; ".join(f"{c['figure']}: {c['claim']}" for c in failed)
         raise CliExitError(3, f"--strict: {len(failed)} of {len(summary['claims'])} claims do not hold "
                               f"(all_hold false in {str(out / 'summary.json')!r}): {short_repr(names)}")
+
+
+def _interrupted_reproduction(out: Path, had_set: bool, start: float) -> str:
+    """What an interrupted ``reproduce`` kept: the files it wrote (recorded, or renamed into place by this
+    run just before the interrupt, by their modification time) and whether the set is incomplete."""
+    from microbeam.paper.reproduce import reproduction_file_names
+
+    names = {Path(f).name for f in written()}
+    for name in reproduction_file_names():
+        with contextlib.suppress(OSError):
+            if (out / name).stat().st_mtime >= start:
+                names.add(name)
+    marked = had_set and not (out / MANIFEST).is_file()
+    if not names:
+        return ("nothing was written" + (f"; the previous set in {str(out)!r} is marked incomplete (its "
+                f"{MANIFEST} was removed before writing): run the same command again" if marked else
+                " (outputs are written only when complete)"))
+    kept = ", ".join(repr(n) for n in sorted(names, key=reproduction_file_names().index))
+    return (f"kept {len(names)} complete file(s) in {str(out)!r} ({kept}), but the set is incomplete (no "
+            f"{MANIFEST}; microbeam.resultset.check_result_set says so); run the same command again to write "
+            f"the whole set")
 
 
 def _print_reproduction(summary: dict, out: Path) -> None:
