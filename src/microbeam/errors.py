@@ -60,7 +60,8 @@ def tidy_message(message: str, limit: int = ECHO_LIMIT) -> str:
 
     Blanks (newlines included) are collapsed to single spaces, a negative zero prints as ``0``, and
     a word longer than ``limit`` characters (echoed input: a 5 MB number, a 300-character name) is
-    cut to its first ``limit`` characters and ``... (N characters)``.
+    cut to its first ``limit`` characters and ``... (N characters)``, and a line longer than ten times
+    ``limit`` (many short words of input) to its first ``10 * limit``.
 
     Parameters
     ----------
@@ -76,7 +77,9 @@ def tidy_message(message: str, limit: int = ECHO_LIMIT) -> str:
     """
     line = " ".join(message.split())
     line = _NEGATIVE_ZERO.sub("0", line)
-    return _LONG_RUN.sub(lambda m: f"{m[0][:limit]}... ({len(m[0])} characters)", line)
+    line = _LONG_RUN.sub(lambda m: f"{m[0][:limit]}... ({len(m[0])} characters)", line)
+    cap = 10 * limit  # many short words of input (a list of 100,000 items) are cut too
+    return line if len(line) <= cap else f"{line[:cap]}... ({len(line)} characters)"
 
 
 class MicrobeamError(Exception):

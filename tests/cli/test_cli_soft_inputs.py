@@ -200,3 +200,5 @@ def test_tidy_message_rules():
         "bound = 0 must; (0, 0) 1e-08 -0.5 x-0 0"
     assert tidy_message("a\n  b") == "a b"
     assert tidy_message("y" * 300) == "y" * 200 + "... (300 characters)"
+    many = " ".join(["1"] * 5000)
+    assert tidy_message(many) == many[:2000] + "... (9999 characters)"
