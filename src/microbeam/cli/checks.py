@@ -33,6 +33,7 @@ __all__ = [
     "check_name_length",
     "command_flags",
     "count_option",
+    "count_value",
     "flag_advice",
     "num",
     "parse_count",
@@ -85,6 +86,34 @@ def parse_count(value: str | int, minimum: int = 1) -> int:
     if d < minimum:
         raise typer.BadParameter(f"{text} must be a whole number >= {minimum}, at most {MAX_COUNT}.")
     return int(d)
+
+
+def count_value(value: str | int, flag: str, minimum: int = 1) -> int:
+    """:func:`parse_count` for a count inside a multi-value option (``--x LO HI N``), naming the flag.
+
+    Parameters
+    ----------
+    value : str or int
+        What the user wrote.
+    flag : str
+        The option and the value's name, for the message (e.g. ``"--x N"``).
+    minimum : int, optional
+        Smallest count accepted.
+
+    Returns
+    -------
+    int
+        The count.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`parse_count`.
+    """
+    try:
+        return parse_count(value, minimum)
+    except typer.BadParameter as exc:
+        raise ParameterError(f"{flag}: {exc.message}") from None
 
 
 def count_option(flag: str, help: str, minimum: int = 1) -> Any:

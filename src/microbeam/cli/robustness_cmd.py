@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from microbeam.cli.checks import count_option
+from microbeam.cli.checks import count_option, count_value
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
     ConfigOpt,
@@ -330,10 +330,11 @@ def map_cmd(
     axes: Annotated[tuple[str, str], typer.Option(
         "--axes", help="Two gains spanning the map: abar1, abar2, abar3, epsbar, omegabar.")] = (
         "abar2", "abar3"),
-    x: Annotated[tuple[float, float, int], typer.Option(
-        "--x", help="LO HI N: values of the first gain.")] = (1.5, 1.95, 10),
-    y: Annotated[tuple[float, float, int], typer.Option(
-        "--y", help="LO HI N: values of the second gain.")] = (0.8, 1.2, 9),
+    x: Annotated[tuple[float, float, str], typer.Option(
+        "--x", metavar="LO HI N", help="LO HI N: values of the first gain (N a count; 1e2 is read).")] = (
+        1.5, 1.95, "10"),
+    y: Annotated[tuple[float, float, str], typer.Option(
+        "--y", metavar="LO HI N", help="LO HI N: values of the second gain.")] = (0.8, 1.2, "9"),
     config: ConfigOpt = None,
     a: AOpt = None,
     eps: EpsOpt = None,
@@ -356,8 +357,9 @@ def map_cmd(
     output_file(out, "--out", NETCDF_SUFFIXES)
     output_figure(plot)
     for flag, (lo, hi, n) in (("--x", x), ("--y", y)):
-        if n < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
+        if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ParameterError(f"{flag} {lo:g} {hi:g} {n} needs finite LO, HI and N >= 1 values.")
+    x, y = ((lo, hi, count_value(n, f"{flag} N")) for flag, (lo, hi, n) in (("--x", x), ("--y", y)))
     lo, hi = _range(delta_range)
     n_plant = plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")
