@@ -219,7 +219,7 @@ def test_spillover_bad_max_modes(cli_error):
 
 def test_spillover_bad_t_end(cli_error):
     cli_error(["spillover", "--max-modes", "1", "--t-end", "-1"], 2,
-                 "t_end = -1.0 s must be finite")
+                 "--t-end -1 must be a finite horizon > 0")
 
 
 def test_map_writes_dataset_and_figure(run_json, tmp_path):

@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from microbeam.cli.checks import count_option, count_value
+from microbeam.cli.checks import check_horizon, count_option, count_value
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
     ConfigOpt,
@@ -291,12 +291,12 @@ def spillover_cmd(
     from microbeam.robustness import spillover
 
     lo, hi = _range(delta_range)
-    if max_modes < 1:
-        raise ParameterError(f"--max-modes {max_modes} must be >= 1.")
+    check_horizon(t_end, "--t-end", None, "2e-3")  # finite and > 0; the floor once the model is built
     check_n_modes(max_modes)
     check_batch_memory(max_modes, 101, "the 101 grid plants per mode count", "lower --max-modes")
     cl = _design(config, a, eps, omega, si, gains_file, n_plant=max_modes, modes_flag="--max-modes")
     model, gains, ctrl = cl.model, cl.gains, cl.controller
+    check_horizon(t_end, "--t-end", model.omega1, "2e-3")
     n_min = model.n_modes  # the law reads the design model's modes: plants have at least as many
     with working(not as_json, f"spillover over N = {n_min}..{max_modes} modes"):
         res = spillover(model, ctrl, max_modes=max_modes, min_modes=n_min, name=param, delta_range=(lo, hi),
