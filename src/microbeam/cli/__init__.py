@@ -40,7 +40,7 @@ from microbeam.cli.study_cmd import study_cmd
 from microbeam.cli.sweep_cmd import sweep_cmd
 from microbeam.cli.tune_cmd import tune_cmd
 from microbeam.cli.warmup_cmd import warmup_cmd
-from microbeam.errors import GainConditionError, MicrobeamError
+from microbeam.errors import GainConditionError, MicrobeamError, tidy_message
 
 try:  # typer >= 0.20 vendors click as typer._click; older releases use click itself
     from typer import _click as click
@@ -115,7 +115,8 @@ _ARGV: list[str] | None = None
 
 #: Flags that take an output path, with an example (``--out ''`` wrote into the current directory).
 _PATH_FLAGS = {"--out": "out", "--store": "results.zarr", "--plot": "plot.png", "--mat": "model.mat",
-               "--config": "device.toml", "--gains-file": "gains.json"}
+               "--config": "device.toml", "--gains-file": "gains.json", "--figure": "box.png",
+               "--gains-out": "gains.json"}
 
 
 def _empty_path_flag(argv: list[str]) -> str | None:
@@ -151,7 +152,9 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         return _fail(EXIT_INTERRUPTED, "interrupted (Ctrl-C): nothing was written.")
     except CliExitError as exc:  # the command's own message (design lists violated conditions)
-        sys.stderr.write(f"microbeam: {exc}\n")
+        first, *rest = str(exc).splitlines() or [""]  # design: one violated condition per indented line
+        sys.stderr.write(f"microbeam: {tidy_message(first)}\n"
+                         + "".join(f"{ln[:len(ln) - len(ln.lstrip())]}{tidy_message(ln)}\n" for ln in rest))
         return exc.code
     except GainConditionError as exc:
         return _fail(3, f"invalid gains: {exc}")
@@ -166,5 +169,5 @@ def main(argv: list[str] | None = None) -> int:
 
 def _fail(code: int, message: str) -> int:
     """Write ``microbeam: message`` as one line on stderr; return ``code``."""
-    sys.stderr.write("microbeam: " + " ".join(message.split()) + "\n")
+    sys.stderr.write("microbeam: " + tidy_message(message) + "\n")
     return code

@@ -13,6 +13,7 @@ from typing import Annotated
 
 import typer
 
+from microbeam.cli.checks import check_horizon, count_option, count_value
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
     ConfigOpt,
@@ -38,12 +39,12 @@ from microbeam.cli.common import (
 from microbeam.cli.gains_input import AOpt, EpsOpt, GainsFileOpt, OmegaOpt, SiOpt, design_from_cli
 from microbeam.errors import ParameterError
 
-PlantModesOpt = Annotated[int | None, typer.Option(
-    "--modes", help="Modes N of the plant (the controller stays designed on the one-mode model); "
+PlantModesOpt = Annotated[int | None, count_option(
+    "--modes", "Modes N of the plant (the controller stays designed on the one-mode model); "
                     "default: model.modes of the config, else 1.")]
 RangeOpt = Annotated[tuple[float, float] | None, typer.Option("--range", help=(
     "LO HI: range of the relative change delta = (p - p0)/p0, -1 < LO < 0 < HI (default -0.5 0.5)."))]
-GridOpt = Annotated[int, typer.Option("--grid", help="Grid points in delta used to bracket the crossings.")]
+GridOpt = Annotated[int, count_option("--grid", "Grid points in delta used to bracket the crossings.")]
 
 
 def _design(config: Path | None, a, eps, omega, si: bool, gains_file: Path | None = None,
@@ -177,7 +178,7 @@ def montecarlo_cmd(
         "--param", help="NAME=DIST, repeatable. DIST of the relative change: uniform:LO:HI, normal:SD, "
                         "normal:MEAN:SD, truncnormal:SD:LO:HI or truncnormal:MEAN:SD:LO:HI "
                         "(e.g. --param length=uniform:-0.1:0.1 --param density=normal:0.02).")],
-    samples: Annotated[int, typer.Option("--samples", help="Number of samples.")] = 1000,
+    samples: Annotated[int, count_option("--samples", "Number of samples.")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="Seed (>= 0); the same seed gives the same samples.")]
     = 0,
     config: ConfigOpt = None,
@@ -279,7 +280,7 @@ def spillover_cmd(
     omega: OmegaOpt = None,
     si: SiOpt = False,
     gains_file: GainsFileOpt = None,
-    max_modes: Annotated[int, typer.Option("--max-modes", help="Largest plant mode count N (1 to 40).")] = 8,
+    max_modes: Annotated[int, count_option("--max-modes", "Largest plant mode count N (1 to 40).")] = 8,
     param: Annotated[str, typer.Option("--param", help="Parameter whose critical changes are computed "
                                        "for every N.")] = "length",
     delta_range: RangeOpt = None,
@@ -303,12 +304,12 @@ def spillover_cmd(
 
     output_figure(plot)
     lo, hi = _range(delta_range)
-    if max_modes < 1:
-        raise ParameterError(f"--max-modes {max_modes} must be >= 1.")
+    check_horizon(t_end, "--t-end", None, "2e-3")  # finite and > 0; the floor once the model is built
     check_n_modes(max_modes)
     check_batch_memory(max_modes, 101, "the 101 grid plants per mode count", "lower --max-modes")
     cl = _design(config, a, eps, omega, si, gains_file, n_plant=max_modes, modes_flag="--max-modes")
     model, gains, ctrl = cl.model, cl.gains, cl.controller
+    check_horizon(t_end, "--t-end", model.omega1, "2e-3")
     n_min = model.n_modes  # the law reads the design model's modes: plants have at least as many
     with working(not as_json, f"spillover over N = {n_min}..{max_modes} modes"):
         res = spillover(model, ctrl, max_modes=max_modes, min_modes=n_min, name=param, delta_range=(lo, hi),
@@ -346,10 +347,11 @@ def map_cmd(
     axes: Annotated[tuple[str, str], typer.Option(
         "--axes", help="Two gains spanning the map: abar1, abar2, abar3, epsbar, omegabar.")] = (
         "abar2", "abar3"),
-    x: Annotated[tuple[float, float, int], typer.Option(
-        "--x", help="LO HI N: values of the first gain.")] = (1.5, 1.95, 10),
-    y: Annotated[tuple[float, float, int], typer.Option(
-        "--y", help="LO HI N: values of the second gain.")] = (0.8, 1.2, 9),
+    x: Annotated[tuple[float, float, str], typer.Option(
+        "--x", metavar="LO HI N", help="LO HI N: values of the first gain (N a count; 1e2 is read).")] = (
+        1.5, 1.95, "10"),
+    y: Annotated[tuple[float, float, str], typer.Option(
+        "--y", metavar="LO HI N", help="LO HI N: values of the second gain.")] = (0.8, 1.2, "9"),
     config: ConfigOpt = None,
     a: AOpt = None,
     eps: EpsOpt = None,
@@ -372,8 +374,9 @@ def map_cmd(
     output_file(out, "--out", NETCDF_SUFFIXES)
     output_figure(plot)
     for flag, (lo, hi, n) in (("--x", x), ("--y", y)):
-        if n < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
+        if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ParameterError(f"{flag} {lo:g} {hi:g} {n} needs finite LO, HI and N >= 1 values.")
+    x, y = ((lo, hi, count_value(n, f"{flag} N")) for flag, (lo, hi, n) in (("--x", x), ("--y", y)))
     lo, hi = _range(delta_range)
     n_plant = plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")

@@ -8,15 +8,18 @@ horizon the step budget cannot cover (:func:`step_estimate`, docs/cli.md).
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 import typer
 
+from microbeam.cli.checks import check_finite, check_horizon, command_flags, count_option, flag_advice
 from microbeam.cli.common import (
     DEFAULT_CLI_METHOD,
     NETCDF_SUFFIXES,
@@ -41,6 +44,7 @@ from microbeam.cli.common import (
     say,
     scenario_model,
     write_outputs,
+    written,
     wrote,
 )
 from microbeam.cli.gains_input import (
@@ -52,6 +56,8 @@ from microbeam.cli.gains_input import (
     design_from_cli,
     gains_from_flags,
 )
+from microbeam.errors import Interrupted, short_repr
+from microbeam.resultset import MANIFEST
 
 __all__ = ["ControllerKind", "reproduce_cmd", "simulate_cmd", "step_estimate"]
 
@@ -185,8 +191,8 @@ def simulate_cmd(
     method: MethodOpt = DEFAULT_CLI_METHOD,
     rtol: RtolOpt = 1e-8,
     atol: AtolOpt = 1e-10,
-    max_steps: Annotated[int, typer.Option("--max-steps", help="Step budget (accepted plus rejected) "
-                                           "of the run.")] = 1_000_000,
+    max_steps: Annotated[int, count_option("--max-steps", "Step budget (accepted plus rejected) of the "
+                                           "run; 1e6 is read as 1000000.")] = 1_000_000,
     bound: Annotated[float, typer.Option("--bound", help="Divergence bound on max |y_i| of the "
                                          "nondimensional state (deflection in thicknesses h, angle in h/L, "
                                          "velocities per 1/omega_1).")] = 1e3,
@@ -209,11 +215,11 @@ def simulate_cmd(
     output_file(out, "--out", NETCDF_SUFFIXES)
     output_figure(plot)
     opts = SolverOptions(method=method, rtol=rtol, atol=atol, max_steps=max_steps, bound=bound)
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise CliExitError(2, f"error: --t-end {t_end!r} must be a finite horizon > 0 [s], e.g. "
-                              f"--t-end 3e-3.")
+    check_horizon(t_end, "--t-end", None)  # finite and > 0 before the model is built
+    check_finite(q_f0, "--q-f0", "m", "1e-7")
     n_plant = plant_modes(config, modes)
     design = scenario_model(config, 1, theory, length_scale, nonlinearity=design_nonlinearity, design=True)
+    check_horizon(t_end, "--t-end", design.omega1)
     _check_initial_state(q_f0, design.device.thickness, opts.bound)
     _check_budget(opts, n_plant, t_end, 1.0 / design.omega1)
     if controller is ControllerKind.cl:
@@ -271,8 +277,20 @@ def simulate_cmd(
     }
     print_summary(summary, as_json)
     if not Status.of(ds).success:
-        raise CliExitError(4, f"simulation ended with status {ds.attrs['status']}: {ds.attrs['message']} "
+        raise CliExitError(4, f"simulation ended with status {ds.attrs['status']}: "
+                              f"{flag_advice(ds.attrs['message'], command_flags())} "
                               f"(flags: --t-end, --max-steps, --rtol, --bound)")
+
+
+def _check_targets(out: Path, names: list[str]) -> None:
+    """Refuse, before any work, a result directory in which a file to be written is a directory
+    (``DIR/summary.json`` made by hand failed after all the work)."""
+    for name in names:
+        target = out / name
+        if target.is_dir() and not target.is_symlink():
+            raise CliExitError(2, f"error: --out {str(out)!r}: {str(target)!r} is a directory, but reproduce "
+                                  f"writes the file {name} there; remove or rename it, or choose another "
+                                  f"--out.")
 
 
 def reproduce_cmd(
@@ -281,23 +299,64 @@ def reproduce_cmd(
                                           "judged on: paper (eq. 2), conventional, full.")] = "paper",
     nonlinearity: Annotated[str, typer.Option("--nonlinearity", help="Cubic of that plant: stretching "
                                               "(eq. 1), inextensible, linear.")] = "stretching",
+    strict: Annotated[bool, typer.Option("--strict", help="Exit with status 3 when a claim does not hold "
+                                         "(all_hold false in summary.json), e.g. for CI.")] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Reproduce Figures 2-4 of the paper with summary.json listing every claim of section 5.
 
     The controller is designed on the paper's model; --kinetics/--nonlinearity judge the same
-    claims on another plant (docs/high_fidelity.md).
+    claims on another plant (docs/high_fidelity.md). The files are written whether the claims hold
+    or not; --strict makes a claim that does not hold exit status 3.
     """
     from microbeam.model.spec import ModelSpec
     from microbeam.paper import reproduce as rp  # looked up at call time (tests replace its functions)
 
     output_dir(out, "--out", "a directory of figures and datasets")
+    _check_targets(out, rp.reproduction_file_names())
     ModelSpec(kinetics=kinetics, nonlinearity=nonlinearity)  # refuses a bad name before any work
-    summary = rp.reproduce(out, progress=not as_json, on_write=wrote, kinetics=kinetics,
-                           nonlinearity=nonlinearity)
+    had_set, start = (out / MANIFEST).is_file(), time.time()
+    try:
+        summary = rp.reproduce(out, progress=not as_json, on_write=wrote, kinetics=kinetics,
+                               nonlinearity=nonlinearity)
+    except KeyboardInterrupt:
+        raise Interrupted(_interrupted_reproduction(out, had_set, start)) from None
     if as_json:
         print_json(summary)
-        return
+    else:
+        _print_reproduction(summary, out)
+    if strict and not summary["all_hold"]:
+        failed = [c for c in summary["claims"] if not c["holds"]]
+        names = "; ".join(f"{c['figure']}: {c['claim']}" for c in failed)
+        raise CliExitError(3, f"--strict: {len(failed)} of {len(summary['claims'])} claims do not hold "
+                              f"(all_hold false in {str(out / 'summary.json')!r}): {short_repr(names)}")
+
+
+def _interrupted_reproduction(out: Path, had_set: bool, start: float) -> str:
+    """What an interrupted ``reproduce`` kept: the files it wrote (recorded, or renamed into place by this
+    run just before the interrupt, by their modification time) and whether the set is incomplete."""
+    from microbeam.paper.reproduce import reproduction_file_names
+
+    names = {Path(f).name for f in written()}
+    for name in reproduction_file_names():
+        with contextlib.suppress(OSError):
+            if (out / name).stat().st_mtime >= start:
+                names.add(name)
+    marked = had_set and not (out / MANIFEST).is_file()
+    if not names:
+        return ("nothing was written" + (f"; the previous set in {str(out)!r} is marked incomplete (its "
+                f"{MANIFEST} was removed before writing): run the same command again" if marked else
+                " (outputs are written only when complete)"))
+    kept = ", ".join(repr(n) for n in sorted(names, key=reproduction_file_names().index))
+    return (f"kept {len(names)} complete file(s) in {str(out)!r} ({kept}), but the set is incomplete (no "
+            f"{MANIFEST}; microbeam.resultset.check_result_set says so); run the same command again to write "
+            f"the whole set")
+
+
+def _print_reproduction(summary: dict, out: Path) -> None:
+    """The text output of ``reproduce``: the main lines and the count of claims that hold."""
+    from microbeam.paper import reproduce as rp
+
     for line in rp.main_summary_lines(summary):
         say(line, soft_wrap=True)
     n_hold = sum(c["holds"] for c in summary["claims"])

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from microbeam.cli.checks import count_option
 from microbeam.cli.common import (
     CliExitError,
     FigureOpt,
@@ -17,9 +19,29 @@ from microbeam.cli.common import (
     say,
     write_figure,
 )
-from microbeam.errors import Interrupted
+from microbeam.errors import Interrupted, ParameterError
 
-__all__ = ["sweep_cmd"]
+__all__ = ["resume_command", "sweep_cmd"]
+
+
+def resume_command(spec: Path, store: Path, device: str | None = None) -> str:
+    """The command that resumes a sweep, shell-quoted (a spec path with a space pastes as one word)."""
+    words = ["microbeam", "sweep", str(spec), "--store", str(store), "--resume"]
+    if device is not None:
+        words += ["--device", device]
+    return shlex.join(words)
+
+
+def _require_gpu(what: str) -> None:
+    """Refuse a GPU sweep on a machine without a CUDA GPU before the store is created (it was left empty)."""
+    from microbeam.integrate.gpu import gpu_available
+
+    if not gpu_available():
+        raise ParameterError(
+            f"{what} needs a CUDA GPU, but none is available here (numba.cuda.is_available() is False); "
+            f"nothing was created. Run on a machine with an NVIDIA GPU (pip install -e .[gpu]), set "
+            f"NUMBA_ENABLE_CUDASIM=1 for the simulator (slow), or use --device cpu."
+        )
 
 
 def sweep_cmd(
@@ -32,7 +54,7 @@ def sweep_cmd(
                                             "recomputed), then compute only its pending chunks.")
     ] = False,
     workers: Annotated[
-        int | None, typer.Option("--workers", help="Numba threads of the in-process runner.")
+        int | None, count_option("--workers", "Numba threads of the in-process runner.")
     ] = None,
     scheduler: Annotated[
         str | None, typer.Option("--scheduler", help="Address of a running Dask scheduler (tcp://host:8786).")
@@ -75,6 +97,8 @@ def sweep_cmd(
         sp = sp.with_device(device)
     if plot is not None:
         check_sweep_output(sp, plot_output, "--plot-output")
+    if sp.device == "gpu" and scheduler is None:  # workers of a running scheduler may have the GPU
+        _require_gpu("--device gpu" if device is not None else f"{spec}: solver.device = 'gpu'")
     try:
         report = run_sweep(
             sp, store, resume=resume, workers=workers, cluster=cluster, scheduler=scheduler, progress=progress
@@ -82,7 +106,7 @@ def sweep_cmd(
     except SweepInterrupted as exc:
         raise Interrupted(f"{exc.committed} of {exc.n_chunks} chunks ({exc.samples_committed} of "
                           f"{exc.n_samples} samples) are committed in {str(store)!r}; resume with: "
-                          f"microbeam sweep {spec} --store {store} --resume") from None
+                          f"{resume_command(spec, store, device)}") from None
     written = {} if plot is None else {"plot": write_figure(report.plot(plot_output), plot)}
     if as_json:
         print_json({**report.to_dict(), **written})
