@@ -183,6 +183,8 @@ ADDED_KEYS: dict[str, str] = {
     "theory": "issue 10: simulate takes --theory/--length-scale and reports the theory",
     "gains": "issue 10: map reports the base gains (they may come from --gains-file)",
     "repairs": "issue 10: a resume checks the store and lists what it repaired",
+    "max_slope": "issue 23: simulate and spinup report the largest beam slope |w'| of the run",
+    "validity": "issue 23: simulate and spinup say when the slope passed the models' validity (|w'| <= 0.3)",
 }
 #: Data variables a later version adds to a file it writes, with the reason.
 ADDED_VARS: dict[str, str] = {

@@ -76,3 +76,23 @@ def test_the_consistent_model_of_the_same_spin_up_stays_valid():
         warnings.simplefilter("error", ModelValidityWarning)
         ds = simulate_prescribed(plant, HubMotion("spin-up", 4.0, 15.0), 20.0)
     assert ds.attrs["validity"] == "" and ds.attrs["max_slope"] < SLOPE_LIMIT
+
+
+def test_the_cli_says_it_in_one_warning_line_and_in_the_json(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "krb_beam.toml"
+    r = subprocess.run([sys.executable, "-m", "microbeam", "spinup", "--config", str(example),
+                        "--omega-s", "4", "--t-ramp", "15", "--t-end", "20", "--modes", "3",
+                        "--kinetics", "conventional",
+                        "--nonlinearity", "inextensible", "--json"],
+                       capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("microbeam: warning: the beam slope reached |w'| = 0."), lines
+    out = json.loads(r.stdout)
+    assert out["max_slope"] > SLOPE_LIMIT and out["validity"] in lines[0]

@@ -24,6 +24,7 @@ Help texts are printed without rich markup (``rich_markup_mode=None``), so units
 from __future__ import annotations
 
 import sys
+import warnings
 from typing import Annotated
 
 import typer
@@ -40,7 +41,7 @@ from microbeam.cli.study_cmd import study_cmd
 from microbeam.cli.sweep_cmd import sweep_cmd
 from microbeam.cli.tune_cmd import tune_cmd
 from microbeam.cli.warmup_cmd import warmup_cmd
-from microbeam.errors import GainConditionError, MicrobeamError, tidy_message
+from microbeam.errors import GainConditionError, MicrobeamError, ModelValidityWarning, tidy_message
 
 try:  # typer >= 0.20 vendors click as typer._click; older releases use click itself
     from typer import _click as click
@@ -140,7 +141,9 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(2, f"error: {empty} '' is empty; give a path (an empty path would mean the current "
                         f"directory), e.g. {empty} {_PATH_FLAGS[empty]}.")
     try:
-        rv = cmd.main(args=args, prog_name="microbeam", standalone_mode=False)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_model_warning
+            rv = cmd.main(args=args, prog_name="microbeam", standalone_mode=False)
     except click.exceptions.NoArgsIsHelpError as exc:
         sys.stdout.write(exc.format_message() + "\n")
         return 0
@@ -165,6 +168,15 @@ def main(argv: list[str] | None = None) -> int:
     if rv == EXIT_INTERRUPTED:  # Ctrl-C outside a command (while parsing): typer returns 130
         return _fail(EXIT_INTERRUPTED, "interrupted (Ctrl-C): nothing was written.")
     return rv if isinstance(rv, int) else 0
+
+
+def _show_model_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A :class:`~microbeam.errors.ModelValidityWarning` as one line ``microbeam: warning: ...`` on
+    stderr (the result is still printed, and carries ``validity``); other warnings as Python shows them."""
+    if issubclass(category, ModelValidityWarning):
+        sys.stderr.write("microbeam: warning: " + tidy_message(str(message)) + "\n")
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 def _fail(code: int, message: str) -> int:

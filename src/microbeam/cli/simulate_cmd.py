@@ -273,6 +273,8 @@ def simulate_cmd(
         "tau_peak_N_m": float(np.abs(np.asarray(ds["tau"])).max()),
         "energy_ratio": float(e[-1] / e[0]) if e[0] != 0 else None,
         "n_accepted": ds.attrs["n_accepted"],
+        "max_slope": ds.attrs["max_slope"],
+        "validity": ds.attrs["validity"],
         **written,
     }
     print_summary(summary, as_json)

@@ -144,6 +144,8 @@ def spinup_cmd(
         "tip_deflection_final_m": a["tip_deflection_final_m"],
         "torque_max_N_m": a["torque_max_N_m"],
         "n_accepted": a["n_accepted"],
+        "max_slope": a["max_slope"],
+        "validity": a["validity"],
         **written,
     }
     print_summary(summary, as_json, width=22, skip=("motion",))
