@@ -237,7 +237,8 @@ def test_simulate_text_output(run):
             assert int(text) == value, key
         elif isinstance(value, float):
             assert float(text) == pytest.approx(value, rel=5e-6), key  # 6 significant digits
-            assert len(text.lstrip("-").replace(".", "").split("e")[0]) <= 7, (key, text)
+            digits = text.lstrip("-").split("e")[0].replace(".", "").lstrip("0")  # significant digits
+            assert len(digits) <= 7, (key, text)
         else:
             assert text == " ".join(value.split()), key
     assert d["status"] == "success" and d["controller"] == "controlled-lagrangian" and d["n_modes"] == 1
