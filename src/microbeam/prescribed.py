@@ -239,7 +239,7 @@ def simulate_prescribed(
         "tip_deflection_max_m": float(tip.max()) if tip.size else float("nan"),
         "tip_deflection_final_m": float(tip[-1]) if tip.size else float("nan"),
         "torque_max_N_m": float(np.abs(tau).max()) if tau.size else float("nan"),
-        **check_slope(model, q, time),
+        **check_slope(model, q, time, warn=status.success),
     }
     return xr.Dataset(
         data,

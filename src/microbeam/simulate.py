@@ -294,7 +294,7 @@ def simulate_arrays(
         "n_accepted": run.n_accepted,
         "n_rejected": run.n_rejected,
         "n_fev": run.n_fev,
-        **check_slope(model, q, time),
+        **check_slope(model, q, time, warn=run.status.success),
     }
     coords = {"time": ("time", time, {"units": "s", "long_name": "time"}),
               "mode": ("mode", np.arange(1, p.n_modes + 1),

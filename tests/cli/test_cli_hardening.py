@@ -360,8 +360,9 @@ def test_piped_text_output_is_clean(run, argv):
     code, out, err = run(*argv)
     assert code == 0, err
     assert out.strip() and out.splitlines()[0].strip(), "output starts with a blank line"
-    long = re.findall(r"\d\.\d{9,}|\d{12,}", out)
-    assert not long, long  # no 17-digit floats
+    numbers = re.findall(r"\d+\.\d+|\d{12,}", out)
+    long = [x for x in numbers if len(x.replace(".", "").lstrip("0")) > 9]
+    assert not long, long  # no 17-digit floats (leading zeros are not digits of precision)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ import xarray as xr
 
 from microbeam.closed_loop import linearize
 from microbeam.control import DEFAULT_GAINS
+from microbeam.io import CF_CONVENTIONS
 from microbeam.paper.reproduce import FIG4_LENGTH_ERRORS, envelope_rate, main_summary_lines
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -188,6 +189,7 @@ def test_written_files_are_the_computed_result(reproduction_result):
         name = stem  # figure4_-0.06: the file keeps the sign of the length error
         with xr.open_dataset(out / f"{name}.nc") as back:
             back.load()
+            assert back.attrs.pop("Conventions") == CF_CONVENTIONS  # the writer declares it (io.py)
             xr.testing.assert_identical(back, ds)
     assert result.model.n_modes == 1 and result.gains == DEFAULT_GAINS
     assert len(result.fig4_labels) == len(FIG4_LENGTH_ERRORS)

@@ -100,4 +100,5 @@ def test_cli_reports_the_proof_in_json_and_text(repo_root):
 
 
 def test_cli_refuses_a_bad_budget(cli_error):
-    cli_error(["tune", "--uncertainty", "length=0.1", "--proof-boxes", "0"], 2, "--proof-boxes", "= 0")
+    cli_error(["tune", "--uncertainty", "length=0.1", "--proof-boxes", "0"], 2, "--proof-boxes",
+              "0 must be a whole number >= 1")

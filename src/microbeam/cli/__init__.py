@@ -141,7 +141,8 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(2, f"error: {empty} '' is empty; give a path (an empty path would mean the current "
                         f"directory), e.g. {empty} {_PATH_FLAGS[empty]}.")
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings():  # printed as one line whatever the caller's filters say
+            warnings.simplefilter("always", ModelValidityWarning)
             warnings.showwarning = _show_model_warning
             rv = cmd.main(args=args, prog_name="microbeam", standalone_mode=False)
     except click.exceptions.NoArgsIsHelpError as exc:

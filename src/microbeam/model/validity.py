@@ -83,8 +83,8 @@ def slope_warning(model: HubBeamModel, q: np.ndarray, times: np.ndarray | None =
             f"qualitative, or lower the load or the hub rate.")
 
 
-def check_slope(model: HubBeamModel, q: np.ndarray,
-                times: np.ndarray | None = None) -> dict[str, float | str]:
+def check_slope(model: HubBeamModel, q: np.ndarray, times: np.ndarray | None = None, *,
+                warn: bool = True) -> dict[str, float | str]:
     """The validity attributes of a run, warning (:class:`~microbeam.errors.ModelValidityWarning`)
     when its slope passed :data:`SLOPE_LIMIT`.
 
@@ -96,6 +96,9 @@ def check_slope(model: HubBeamModel, q: np.ndarray,
         ``(n_times, N + 1)`` configurations of the run [m, rad].
     times : array_like, optional
         ``(n_times,)`` their times [s].
+    warn : bool
+        Warn when the slope passed the limit (False for a run whose status already says it failed:
+        a diverged run's slope is no news; the attributes still record it).
 
     Returns
     -------
@@ -105,6 +108,6 @@ def check_slope(model: HubBeamModel, q: np.ndarray,
     """
     slopes = max_slope(model, q)
     message = slope_warning(model, q, times)
-    if message:
+    if message and warn:
         warnings.warn(message, ModelValidityWarning, stacklevel=3)
     return {"max_slope": float(np.nanmax(slopes)) if slopes.size else 0.0, "validity": message or ""}
