@@ -26,6 +26,7 @@ from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.feedback import FeedbackLaw, embed_coordinates
 from microbeam.model.assembly import HubBeamModel
+from microbeam.model.kinetics import kinetic_energy_at, kinetic_energy_gradient
 from microbeam.scaling import Scales
 
 __all__ = ["LQR", "PD", "LinearBaseline", "design_lqr", "design_pd"]
@@ -132,6 +133,10 @@ class PD(LinearBaseline):
     def energy(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Lyapunov function ``T + U + kp (q_theta - theta_d)^2 / 2`` [J] (eqs. 1-2).
 
+        ``T = 1/2 qdot.M(q) qdot`` of the design model's kinetics (eq. 2's constant ``M`` for
+        ``paper``; the configuration-dependent ``M(q)`` of ``conventional`` and ``full``), so on a
+        ``full`` model ``T + U`` is the energy the plant conserves without torque.
+
         {section_state_model}
 
         Returns
@@ -141,20 +146,22 @@ class PD(LinearBaseline):
         """
         q = np.asarray(q, dtype=float)
         e = q[..., -1] - self.target_angle
-        return self.model.kinetic_energy(qdot) + self.model.potential_energy(q) + 0.5 * self.kp * e**2
+        kinetic = kinetic_energy_at(self.model.inertia, q, qdot)  # M(q) of the model's kinetics
+        return kinetic + self.model.potential_energy(q) + 0.5 * self.kp * e**2
 
     @filldoc
     def energy_gradient(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient of :meth:`energy`: ``(g(q) + kp e_theta, M qdot)``.
+        """Gradient of :meth:`energy`: ``(g(q) + dT/dq + kp e_theta, M(q) qdot)``.
 
         {section_state_model}
 
         {section_returns_gradient}
         """
         q = np.asarray(q, dtype=float)
-        gq = self.model.elastic_force(q)
+        tq, tv = kinetic_energy_gradient(self.model.inertia, q, qdot)
+        gq = self.model.elastic_force(q) + tq
         gq[..., -1] += self.kp * (q[..., -1] - self.target_angle)
-        return gq, np.asarray(qdot, dtype=float) @ self.model.mass_matrix
+        return gq, tv
 
     def describe(self) -> dict:
         """JSON-friendly description."""

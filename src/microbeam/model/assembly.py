@@ -283,7 +283,10 @@ class HubBeamModel(Batched):
 
     @filldoc
     def kinetic_energy(self, qdot: np.ndarray) -> np.ndarray:
-        """Kinetic energy T of eq. (2), ``1/2 qdot^T M qdot`` [J].
+        """Kinetic energy T of eq. (2), ``1/2 qdot^T M qdot`` with the constant ``M = M(0)`` [J].
+
+        Exact for the ``paper`` kinetics; for ``conventional`` and ``full`` the plant's kinetic energy
+        is :func:`~microbeam.model.kinetics.kinetic_energy_at` ``(model.inertia, q, qdot)``.
 
         {section_qdot_model}
 

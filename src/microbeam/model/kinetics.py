@@ -47,6 +47,7 @@ __all__ = [
     "angular_momentum",
     "inertia_terms",
     "kinetic_energy_at",
+    "kinetic_energy_gradient",
     "mass_matrix_at",
     "stiffness_at_rate",
 ]
@@ -206,6 +207,40 @@ def kinetic_energy_at(terms: InertiaTerms, q: np.ndarray, qdot: np.ndarray) -> n
     """
     qdot = np.asarray(qdot, dtype=float)
     return 0.5 * np.einsum("...i,...ij,...j->...", qdot, mass_matrix_at(terms, q), qdot)
+
+
+@filldoc
+def kinetic_energy_gradient(terms: InertiaTerms, q: np.ndarray,
+                            qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient of :func:`kinetic_energy_at`: ``(dT/dq, dT/dqdot) = (1/2 qdot.dM/dq qdot, M(q) qdot)``.
+
+    ``dT/dq`` is the complex-step derivative of the one formula of ``M(q)`` (its blocks are
+    polynomials of degree 4 in ``q_f``, so the step ``i h`` with ``h`` 1e-30 of the deflection
+    scale is exact to round-off); ``dT/dq_theta = 0`` (theta is cyclic), and for the ``paper``
+    kinetics (constant M) ``dT/dq = 0`` exactly.
+
+    {section_state_terms}
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``dT/dq`` [N] (per coordinate: N for q_f, N m for q_theta) and ``dT/dqdot`` [kg m/s, kg m^2/s],
+        each of shape ``(..., N + 1)``.
+    """
+    q = np.asarray(q, dtype=float)
+    qdot = np.asarray(qdot, dtype=float)
+    momentum = np.einsum("...ij,...j->...i", mass_matrix_at(terms, q), qdot)
+    grad_q = np.zeros(np.broadcast_shapes(q.shape, qdot.shape))
+    if terms.constant_mass:
+        return grad_q, momentum
+    qf = q[..., :-1]
+    h = 1e-30 * max(float(np.max(np.abs(qf), initial=0.0)), 1e-12)
+    for k in range(qf.shape[-1]):
+        shifted = qf.astype(complex)
+        shifted[..., k] += 1j * h
+        m = bordered(*_mass_blocks(terms, shifted))
+        grad_q[..., k] = 0.5 * np.einsum("...i,...ij,...j->...", qdot, m, qdot).imag / h
+    return grad_q, momentum
 
 
 @filldoc
