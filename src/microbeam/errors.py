@@ -19,6 +19,7 @@ __all__ = [
     "ParameterError",
     "StoreMismatchError",
     "UnitError",
+    "check_field_names",
     "short_repr",
 ]
 
@@ -114,3 +115,25 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, kept: str) -> None:
         super().__init__(kept)
         self.kept = kept
+
+
+def check_field_names(changes: object, valid: list[str], what: str) -> None:
+    """Refuse field names that a dataclass does not have (before a ``replace``).
+
+    Parameters
+    ----------
+    changes : iterable of str
+        The names given.
+    valid : list of str
+        The dataclass' field names.
+    what : str
+        What the object is, for the message (``"device"``).
+
+    Raises
+    ------
+    ParameterError
+        If a name is not in ``valid``.
+    """
+    unknown = sorted(set(changes) - set(valid))
+    if unknown:
+        raise ParameterError(f"Unknown {what} field(s) {unknown}; valid fields are {valid}.")

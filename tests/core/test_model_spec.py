@@ -60,7 +60,7 @@ def test_replace_validates_and_refuses_unknown_fields():
     assert spec.replace(kinetics="full").kinetics is Kinetics.FULL and spec.with_modes(2) is spec
     with pytest.raises(ParameterError, match="Unknown kinetics 'fast'"):
         spec.replace(kinetics="fast")
-    with pytest.raises(ParameterError, match=r"ModelSpec has no field\(s\) \['modes'\]"):
+    with pytest.raises(ParameterError, match=r"Unknown ModelSpec field\(s\) \['modes'\]"):
         spec.replace(modes=3)
 
 

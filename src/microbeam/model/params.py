@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from microbeam.batch import Batched
-from microbeam.errors import ParameterError
+from microbeam.errors import ParameterError, check_field_names
 
 __all__ = ["PARAMETER_NAMES", "TABLE1", "Device", "check_relative_change"]
 
@@ -231,12 +231,7 @@ class Device(Batched):
         Device
             The new device.
         """
-        unknown = sorted(set(changes) - {f.name for f in fields(self)})
-        if unknown:
-            raise ParameterError(
-                f"Unknown device field(s) {unknown}; valid fields are "
-                f"{[f.name for f in fields(self)]}."
-            )
+        check_field_names(changes, [f.name for f in fields(self)], "device")
         return replace(self, **changes)
 
     def perturbed(self, name: str, delta: float) -> Device:

@@ -29,7 +29,7 @@ import enum
 from dataclasses import dataclass, fields, replace
 from typing import Any, Self
 
-from microbeam.errors import ParameterError
+from microbeam.errors import ParameterError, check_field_names
 from microbeam.model.modes import check_n_modes
 
 __all__ = ["Choice", "Clamp", "Kinetics", "ModelSpec", "Nonlinearity", "Theory", "as_model_spec"]
@@ -184,10 +184,7 @@ class ModelSpec:
         ModelSpec
             The new spec.
         """
-        unknown = sorted(set(changes) - {f.name for f in fields(self)})
-        if unknown:
-            raise ParameterError(f"ModelSpec has no field(s) {unknown}; its fields are "
-                                 f"{', '.join(f.name for f in fields(self))}.")
+        check_field_names(changes, [f.name for f in fields(self)], "ModelSpec")
         return replace(self, **changes)
 
     def with_modes(self, n_modes: int) -> ModelSpec:
