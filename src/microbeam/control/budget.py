@@ -33,6 +33,7 @@ from scipy.optimize import brentq
 from microbeam.closed_loop import Controller
 from microbeam.control.baselines import LQR, design_lqr
 from microbeam.control.margins import StabilityMargins, stability_margins
+from microbeam.control.nmode.compare import check_designs
 from microbeam.control.tune.scores import nominal_peak_torque
 from microbeam.control.tune.uncertainty import UncertaintySet
 from microbeam.errors import ParameterError
@@ -281,10 +282,7 @@ def compare_at_equal_budget(
     from microbeam.implement.implementation import Implementation
     from microbeam.implement.rates import min_sample_rate
 
-    if not isinstance(plant, Plant):
-        raise ParameterError(f"plant must be a microbeam.Plant, got {type(plant).__name__}.")
-    if not designs:
-        raise ParameterError("designs is empty; pass at least one {label: controller}.")
+    check_designs(plant, designs)
     if not isinstance(uncertainty, UncertaintySet):
         raise ParameterError(
             f"uncertainty must be an UncertaintySet, got {type(uncertainty).__name__}; "

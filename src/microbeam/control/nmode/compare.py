@@ -21,7 +21,7 @@ from microbeam.control.tune.scores import nominal_peak_torque
 from microbeam.errors import ParameterError
 from microbeam.model.plant import Plant
 
-__all__ = ["DesignComparison", "DesignRow", "compare_designs", "mode_table"]
+__all__ = ["DesignComparison", "DesignRow", "check_designs", "compare_designs", "mode_table"]
 
 
 def mode_table(eigenvalues: np.ndarray, n_modes: int) -> list[dict]:
@@ -131,6 +131,27 @@ class DesignComparison:
         }
 
 
+def check_designs(plant: Plant, designs: dict[str, Controller]) -> None:
+    """Refuse what is not a plant, or an empty set of designs, before a comparison.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant of the comparison.
+    designs : dict
+        Label -> controller.
+
+    Raises
+    ------
+    ParameterError
+        If ``plant`` is not a :class:`~microbeam.model.plant.Plant` or ``designs`` is empty.
+    """
+    if not isinstance(plant, Plant):
+        raise ParameterError(f"plant must be a microbeam.Plant, got {type(plant).__name__}.")
+    if not designs:
+        raise ParameterError("designs is empty; pass at least one {label: controller}.")
+
+
 def compare_designs(
     plant: Plant,
     designs: dict[str, Controller],
@@ -165,10 +186,7 @@ def compare_designs(
     DesignComparison
         One row per design.
     """
-    if not isinstance(plant, Plant):
-        raise ParameterError(f"plant must be a microbeam.Plant, got {type(plant).__name__}.")
-    if not designs:
-        raise ParameterError("designs is empty; pass at least one {label: controller}.")
+    check_designs(plant, designs)
     # robustness builds on control, so it is imported when called
     from microbeam.robustness.critical import critical_perturbations
 
