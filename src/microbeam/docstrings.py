@@ -88,6 +88,26 @@ PARAMETERS.update({
     "section_plot_fig": _section("fig_hybrid", returns="returns_fig"),
     "section_plot_ax": _section("ax", returns="returns_ax"),
     "section_returns_gradient": "Returns\n-------\ntuple of numpy.ndarray\n    ``(dV/dq, dV/dqdot)``.",
+    "section_simulate": (
+        'Parameters\n'
+        '----------\n'
+        'plant : Plant or HubBeamModel\n'
+        '    The plant (its own device, N and theory); the controller may have been\n'
+        '    designed on a different model (robustness, spillover).\n'
+        'controller : Controller\n'
+        '    Controlled Lagrangian, PD or LQR (:mod:`microbeam.control`).\n'
+        'x0 : array_like\n'
+        '    ``(2(N+1),)`` initial state in plant coordinates [m, rad, m/s, rad/s].\n'
+        't_end : float\n'
+        '    Horizon [s].\n'
+        'options : SolverOptions, optional\n'
+        '    Method, tolerances (nondimensional units of :class:`~microbeam.scaling.Scales`),\n'
+        '    step budget and divergence bound (status ``"diverged"``); default\n'
+        '    :data:`~microbeam.integrate.DEFAULT_OPTIONS`. Change one option with\n'
+        '    ``options=SolverOptions(rtol=1e-10)`` or ``DEFAULT_OPTIONS.replace(method="dopri5")``.\n'
+        'n_save : int\n'
+        '    Number of equally spaced output times in [0, t_end].'
+    ),
     "section_output_checked": ("Returns\n-------\nPath\n    ``path``.\n\n"
                                "Raises\n------\nOutputPathError\n    If the path breaks the policy."),
 })

@@ -21,6 +21,7 @@ import numpy as np
 
 from microbeam import __version__
 from microbeam.closed_loop import Controller, nondim_system
+from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
 from microbeam.feedback import embed_coordinates
 from microbeam.integrate import METHODS, SolverOptions, run_method, state_derivatives
@@ -131,6 +132,7 @@ class SimulationArrays:
         return dataset(dict(self.data), dict(self.coords), dict(self.attrs))
 
 
+@filldoc
 def simulate(
     plant: Plant,
     controller: Controller,
@@ -142,24 +144,7 @@ def simulate(
 ) -> xr.Dataset:
     """Simulate the nonlinear closed loop of ``plant`` under ``controller``.
 
-    Parameters
-    ----------
-    plant : Plant or HubBeamModel
-        The plant (its own device, N and theory); the controller may have been
-        designed on a different model (robustness, spillover).
-    controller : Controller
-        Controlled Lagrangian, PD or LQR (:mod:`microbeam.control`).
-    x0 : array_like
-        ``(2(N+1),)`` initial state in plant coordinates [m, rad, m/s, rad/s].
-    t_end : float
-        Horizon [s].
-    options : SolverOptions, optional
-        Method, tolerances (nondimensional units of :class:`~microbeam.scaling.Scales`),
-        step budget and divergence bound (status ``"diverged"``); default
-        :data:`~microbeam.integrate.DEFAULT_OPTIONS`. Change one option with
-        ``options=SolverOptions(rtol=1e-10)`` or ``DEFAULT_OPTIONS.replace(method="dopri5")``.
-    n_save : int
-        Number of equally spaced output times in [0, t_end].
+    {section_simulate}
 
     Returns
     -------
@@ -184,6 +169,7 @@ def simulate(
     return simulate_arrays(plant, controller, x0, t_end, options=options, n_save=n_save).to_dataset()
 
 
+@filldoc
 def simulate_arrays(
     plant: Plant,
     controller: Controller,
@@ -195,23 +181,7 @@ def simulate_arrays(
 ) -> SimulationArrays:
     """The run of :func:`simulate` as numpy arrays, without building a Dataset.
 
-    Parameters
-    ----------
-    plant : Plant or HubBeamModel
-        The plant (its own device, N and theory); the controller may have been
-        designed on a different model (robustness, spillover).
-    controller : Controller
-        Controlled Lagrangian, PD or LQR (:mod:`microbeam.control`).
-    x0 : array_like
-        ``(2(N+1),)`` initial state in plant coordinates [m, rad, m/s, rad/s].
-    t_end : float
-        Horizon [s].
-    options : SolverOptions, optional
-        Method, tolerances (nondimensional units of :class:`~microbeam.scaling.Scales`),
-        step budget and divergence bound (status ``"diverged"``); default
-        :data:`~microbeam.integrate.DEFAULT_OPTIONS`.
-    n_save : int
-        Number of equally spaced output times in [0, t_end].
+    {section_simulate}
 
     Returns
     -------

@@ -90,16 +90,12 @@ def read_gains_json(path) -> Any:
     """
     import json
 
-    from microbeam.model.scenario import read_text_file
+    from microbeam.model.scenario import decode_text, read_text_file
 
     text = read_text_file(path, "Gains file", "check the path passed to --gains-file")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"Gains file {str(path)!r} is not valid JSON: {exc}.") from None
-    except RecursionError:
-        raise ConfigError(f"Gains file {str(path)!r} is nested too deeply to be a gains file; it must hold "
-                          f"{{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}}.") from None
+    return decode_text(text, f"Gains file {str(path)!r}", json.loads, json.JSONDecodeError, "JSON",
+                       "is nested too deeply to be a gains file; it must hold "
+                       "{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}.")
 
 
 def gains_family(path, data: Any) -> str:

@@ -27,11 +27,11 @@ import numpy as np
 from numba import njit
 
 from microbeam.integrate.kernel_rhs import marker_bits, rhs_v_cold, scratch_size
-from microbeam.integrate.lanes_rhs import TWO_ROWS, lane_pack, load_two, rhs_lanes
+from microbeam.integrate.lanes_rhs import TWO_ROWS, lane_pack, load_two, rhs_lanes, rhs_scratch
 from microbeam.integrate.scalar_kernel import auto_initial_step
 from microbeam.integrate.stepsize import accept_factor, reject_factor
 
-__all__ = ["batch_task", "stage_inputs"]
+__all__ = ["batch_task", "combine_stages", "stage_inputs"]
 
 RUNNING = -3  # microbeam.integrate.status.RUNNING
 FREE = -4  # a slot without a trajectory
@@ -77,6 +77,18 @@ def stage_inputs(A, s, KS, Y, HS, INP):  # pragma: no cover - compiled
                     INP[i, l] += a * KS[j, i, l]
         for l in range(L):
             INP[i, l] = Y[i, l] + HS[l] * INP[i, l]
+
+
+@njit(cache=True, error_model="numpy")
+def combine_stages(E, KS, i, ns, OUT):  # pragma: no cover - compiled
+    """``OUT[i] = sum_{j <= ns} E[j] KS[j, i]`` over all lanes (row ``i`` of an error estimate)."""
+    L = OUT.shape[1]
+    for l in range(L):
+        OUT[i, l] = E[0] * KS[0, i, l]
+    for j in range(1, ns + 1):
+        ej = E[j]
+        for l in range(L):
+            OUT[i, l] += ej * KS[j, i, l]
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -125,13 +137,10 @@ def batch_task(v, lo, hi, L, y0, t_end, band, t_coarse, scal, ctrl, tab, P2, O):
     Ytmp = np.empty((m, L))
     Ynew = np.empty((m, L))
     KS = np.empty((nd, m, L))
-    TAU = np.empty(L)
+    TAU, F, PR, W = rhs_scratch(n, L, P2)
     TAUN = np.empty(L)
     S5 = np.empty(L)
     S3 = np.empty(L)
-    F = np.empty((n, L))
-    PR = np.empty((P2[6].shape[0] // 2, L))
-    W = np.empty(L)
     T = np.zeros(L)
     TS = np.zeros(L)
     TE = np.empty(L)
@@ -263,23 +272,13 @@ def batch_task(v, lo, hi, L, y0, t_end, band, t_coarse, scal, ctrl, tab, P2, O):
             S3[l] = 0.0
         # ---- error norms, vectorised; a non-finite y_new or f(y_new) makes the sum NaN
         for i in range(m):
-            for l in range(L):
-                Ytmp[i, l] = E[0] * KS[0, i, l]
-            for j in range(1, ns + 1):
-                ej = E[j]
-                for l in range(L):
-                    Ytmp[i, l] += ej * KS[j, i, l]
+            combine_stages(E, KS, i, ns, Ytmp)
             if two:
                 for l in range(L):
                     sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
                     r = Ytmp[i, l] / sc
                     S5[l] += r * r + (Ynew[i, l] * 0.0 + KS[ns, i, l] * 0.0)
-                for l in range(L):
-                    Ytmp[i, l] = E2[0] * KS[0, i, l]
-                for j in range(1, ns + 1):
-                    ej = E2[j]
-                    for l in range(L):
-                        Ytmp[i, l] += ej * KS[j, i, l]
+                combine_stages(E2, KS, i, ns, Ytmp)
                 for l in range(L):
                     sc = atol + rtol * max(abs(Y[i, l]), abs(Ynew[i, l]))
                     r = Ytmp[i, l] / sc

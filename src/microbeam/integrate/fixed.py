@@ -25,7 +25,7 @@ from microbeam.errors import ParameterError
 from microbeam.integrate.batched import BatchOutputs, BatchSummary, check_lane_inputs, kernel_form, run_tasks
 from microbeam.integrate.batched_kernel import stage_inputs
 from microbeam.integrate.kernel_rhs import marker_bits, scratch_size
-from microbeam.integrate.lanes_rhs import TWO_ROWS, load_two, rhs_lanes
+from microbeam.integrate.lanes_rhs import TWO_ROWS, load_two, rhs_lanes, rhs_scratch
 from microbeam.integrate.options import SolverOptions
 from microbeam.integrate.rk_methods import RK4
 from microbeam.integrate.system import PolySystem
@@ -100,10 +100,7 @@ def fixed_task(v, A, Cn, lo, hi, H, NS, y0, band, bound, P2, O):  # pragma: no c
     Yt = np.empty((m, L))
     ns = A.shape[0] - 1
     KS = np.empty((ns, m, L))
-    TAU = np.empty(L)
-    F = np.empty((n, L))
-    PR = np.empty((P2[6].shape[0] // 2, L))
-    W = np.empty(L)
+    TAU, F, PR, W = rhs_scratch(n, L, P2)
     T = np.zeros(L)
     TS = np.zeros(L)
     HL = np.empty(L)

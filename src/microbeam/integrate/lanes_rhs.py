@@ -20,12 +20,15 @@ nondimensional.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, types
 from numba.extending import overload, register_jitable
 
 from microbeam.integrate.kernel_rhs import VARIANTS, marker_bits, rhs_eval, rhs_two_point
 
-__all__ = ["KINDS", "TWO_ROWS", "load_two", "rhs_lanes_any", "rhs_lanes_const", "rhs_lanes_two"]
+__all__ = [
+    "KINDS", "TWO_ROWS", "load_two", "rhs_lanes_any", "rhs_lanes_const", "rhs_lanes_two", "rhs_scratch",
+]
 
 #: Right-hand-side forms of the batched kernel -> their variant marker (compile-time choice).
 KINDS = VARIANTS
@@ -159,6 +162,12 @@ def rhs_lanes_any(T, Y, OUT, P2, G, RUN, TAU, yl, ol, w):  # pragma: no cover - 
         TAU[l] = rhs_eval(T[l], yl, ol, lane_pack(P2, G[l]), w)
         for i in range(m):
             OUT[i, l] = ol[i]
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_scratch(n, L, P2):  # pragma: no cover - compiled
+    """The scratch ``(TAU, F, PR, W)`` of :func:`rhs_lanes` for ``n`` coordinates and ``L`` lanes."""
+    return np.empty(L), np.empty((n, L)), np.empty((P2[6].shape[0] // 2, L)), np.empty(L)
 
 
 def rhs_lanes(v, T, Y, OUT, LD, P2, G, RUN, TAU, F, PR, W, yl, ol, w):

@@ -51,7 +51,13 @@ from microbeam.control.tune.uncertainty import UncertaintySet, parse_uncertainty
 from microbeam.errors import ConfigError, MicrobeamError, short_repr
 from microbeam.implement.implementation import Implementation
 from microbeam.model.params import Device
-from microbeam.model.scenario import parse_quantity, parse_toml, read_text_file, scenario_from_dict
+from microbeam.model.scenario import (
+    check_sections,
+    parse_quantity,
+    parse_toml,
+    read_text_file,
+    scenario_from_dict,
+)
 from microbeam.model.spec import ModelSpec
 
 __all__ = ["DESIGNS", "StudySpec", "load_study", "study_from_dict"]
@@ -275,9 +281,7 @@ def study_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> StudySpe
     StudySpec
         The study.
     """
-    unknown = sorted(set(data) - _SECTIONS)
-    if unknown:
-        raise ConfigError(f"{source}: unknown section(s) {unknown}; a study file has {sorted(_SECTIONS)}.")
+    check_sections(data, _SECTIONS, source)
     scenario = scenario_from_dict({k: data[k] for k in ("device", "model") if k in data}, source=source)
     plant = scenario.model_spec()
     unc = _uncertainty(_table(data, "uncertainty", source), source)

@@ -7,28 +7,7 @@
 * :mod:`~microbeam.sweep.spec.parse` - TOML to a spec; :mod:`~microbeam.sweep.spec.values` - value checks.
 """
 
-from microbeam.sweep.spec.reader import (
-    DIMENSION_ORDER,
-    GAIN_NAMES,
-    INITIAL_NAMES,
-    SPEC_FORMAT,
-    Dimension,
-    SweepSpec,
-    load_spec,
-    spec_from_canonical,
-    spec_from_dict,
-    spec_from_toml,
-)
+from microbeam.sweep.spec import reader
+from microbeam.sweep.spec.reader import *  # noqa: F403 - the package's public names are the reader's
 
-__all__ = [
-    "DIMENSION_ORDER",
-    "GAIN_NAMES",
-    "INITIAL_NAMES",
-    "SPEC_FORMAT",
-    "Dimension",
-    "SweepSpec",
-    "load_spec",
-    "spec_from_canonical",
-    "spec_from_dict",
-    "spec_from_toml",
-]
+__all__ = list(reader.__all__)
