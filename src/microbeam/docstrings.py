@@ -65,6 +65,9 @@ PARAMETERS: dict[str, str] = {
     "x_batch": "x : array_like\n    A value or an array over a batch.",
     "model_one_mode": "model : HubBeamModel\n    Nominal one-mode design model.",
     "controller_cl": "controller : ControlledLagrangian\n    Controller designed on ``model``.",
+    "study_spec": "spec : StudySpec\n    The study.",
+    "plant_truth": "plant : Plant\n    The nominal truth plant.",
+    "model_study": "model : HubBeamModel\n    The one-mode design model.",
     "output_flag": "flag : str\n    The option that named it (``\"--out\"``), for the message.",
 }
 

@@ -1,4 +1,4 @@
-"""Exception types of :mod:`microbeam`.
+"""Exception types of :mod:`microbeam`, and the checks that several readers share.
 
 Every error raised on bad input names the offending value, the rule it breaks
 and how to fix it. The classes subclass the closest built-in so that generic
@@ -6,6 +6,9 @@ and how to fix it. The classes subclass the closest built-in so that generic
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
 
 __all__ = [
     "ConfigError",
@@ -20,6 +23,8 @@ __all__ = [
     "StoreMismatchError",
     "UnitError",
     "check_field_names",
+    "check_sections",
+    "decode_text",
     "short_repr",
 ]
 
@@ -137,3 +142,66 @@ def check_field_names(changes: object, valid: list[str], what: str) -> None:
     unknown = sorted(set(changes) - set(valid))
     if unknown:
         raise ParameterError(f"Unknown {what} field(s) {unknown}; valid fields are {valid}.")
+
+
+def check_sections(data: dict[str, Any], valid: set[str], source: str) -> None:
+    """Refuse the tables of a parsed document that its format does not have.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML document.
+    valid : set of str
+        The format's section names.
+    source : str
+        Name used in the message.
+
+    Raises
+    ------
+    ConfigError
+        If a table is not in ``valid``.
+    """
+    unknown = sorted(set(data) - set(valid))
+    if unknown:
+        raise ConfigError(f"{source}: unknown section(s) {unknown}; valid sections are {sorted(valid)}.")
+
+
+def decode_text(text: str, what: str, loads: Callable[[str], Any], syntax_error: type[Exception],
+                fmt: str, too_deep: str) -> Any:
+    """Decode a document with ``loads``, turning every failure into one :class:`ConfigError` line.
+
+    Parameters
+    ----------
+    text : str
+        The document.
+    what : str
+        What it is, for the message (e.g. ``"Gains file 'g.json'"``).
+    loads : callable
+        The decoder (``tomllib.loads``, ``json.loads``).
+    syntax_error : type
+        The decoder's exception for a malformed document.
+    fmt : str
+        The format's name, for the message (``"TOML"``).
+    too_deep : str
+        The rest of the sentence after ``what`` when the nesting exceeds Python's recursion limit.
+
+    Returns
+    -------
+    object
+        The decoded value.
+
+    Raises
+    ------
+    ConfigError
+        A malformed document, nesting deeper than Python's recursion limit, an integer of more
+        than 4300 digits.
+    """
+    try:
+        return loads(text)
+    except syntax_error as exc:
+        raise ConfigError(f"{what} is not valid {fmt}: {exc}.") from None
+    except RecursionError:
+        raise ConfigError(f"{what} {too_deep}") from None
+    except ValueError as exc:  # an integer beyond Python's limit of digits
+        raise ConfigError(f"{what} holds a number that cannot be read ({short_repr(str(exc), 80)}); "
+                          f"write numbers with at most a few dozen digits.") from None

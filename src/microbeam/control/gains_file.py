@@ -22,7 +22,7 @@ from typing import Any
 
 from microbeam.control.gains import Gains
 from microbeam.control.nmode.gainset import NMODE_GAIN_NAMES, NModeGains
-from microbeam.errors import ConfigError, ParameterError, short_repr
+from microbeam.errors import ConfigError, ParameterError, decode_text, short_repr
 from microbeam.model.modes import MAX_MODES
 
 __all__ = [
@@ -90,7 +90,7 @@ def read_gains_json(path) -> Any:
     """
     import json
 
-    from microbeam.model.scenario import decode_text, read_text_file
+    from microbeam.model.scenario import read_text_file
 
     text = read_text_file(path, "Gains file", "check the path passed to --gains-file")
     return decode_text(text, f"Gains file {str(path)!r}", json.loads, json.JSONDecodeError, "JSON",

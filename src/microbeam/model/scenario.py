@@ -28,21 +28,17 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from microbeam.errors import ConfigError, ParameterError, UnitError, short_repr
+from microbeam.errors import ConfigError, ParameterError, UnitError, check_sections, decode_text, short_repr
 from microbeam.model.params import TABLE1, Device
 from microbeam.model.plausibility import check_plausible_device
 from microbeam.model.spec import Choice, Clamp, Kinetics, ModelSpec, Nonlinearity, Theory
 
-__all__ = [
-    "Scenario", "check_sections", "decode_text", "load_config", "parse_quantity", "read_text_file",
-    "scenario_from_dict",
-]
+__all__ = ["Scenario", "load_config", "parse_quantity", "read_text_file", "scenario_from_dict"]
 
 
 @lru_cache(maxsize=1)
@@ -233,7 +229,8 @@ def load_config(path: str | Path | None) -> Scenario:
 
 
 def parse_toml(text: str, what: str) -> dict[str, Any]:
-    """Parse a TOML document; every failure is one :class:`ConfigError` line (:func:`decode_text`).
+    """Parse a TOML document; every failure is one :class:`ConfigError` line (see
+    :func:`~microbeam.errors.decode_text`).
 
     Parameters
     ----------
@@ -248,47 +245,6 @@ def parse_toml(text: str, what: str) -> dict[str, Any]:
     return decode_text(text, what, tomllib.loads, tomllib.TOMLDecodeError, "TOML",
                        "nests arrays or tables too deeply to be read; a scenario or sweep spec "
                        "needs at most a few levels.")
-
-
-def decode_text(text: str, what: str, loads: Callable[[str], Any], syntax_error: type[Exception],
-                fmt: str, too_deep: str) -> Any:
-    """Decode a document with ``loads``, turning every failure into one :class:`ConfigError` line.
-
-    Parameters
-    ----------
-    text : str
-        The document.
-    what : str
-        What it is, for the message (e.g. ``"Gains file 'g.json'"``).
-    loads : callable
-        The decoder (``tomllib.loads``, ``json.loads``).
-    syntax_error : type
-        The decoder's exception for a malformed document.
-    fmt : str
-        The format's name, for the message (``"TOML"``).
-    too_deep : str
-        The rest of the sentence after ``what`` when the nesting exceeds Python's recursion limit.
-
-    Returns
-    -------
-    object
-        The decoded value.
-
-    Raises
-    ------
-    ConfigError
-        A malformed document, nesting deeper than Python's recursion limit, an integer of more
-        than 4300 digits.
-    """
-    try:
-        return loads(text)
-    except syntax_error as exc:
-        raise ConfigError(f"{what} is not valid {fmt}: {exc}.") from None
-    except RecursionError:
-        raise ConfigError(f"{what} {too_deep}") from None
-    except ValueError as exc:  # an integer beyond Python's limit of digits
-        raise ConfigError(f"{what} holds a number that cannot be read ({short_repr(str(exc), 80)}); "
-                          f"write numbers with at most a few dozen digits.") from None
 
 
 def read_text_file(path: str | Path, what: str, hint: str) -> str:
@@ -316,28 +272,6 @@ def read_text_file(path: str | Path, what: str, hint: str) -> str:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{what} {str(p)!r} cannot be read ({exc}); check its permissions and "
                           f"encoding.") from None
-
-
-def check_sections(data: dict[str, Any], valid: set[str], source: str) -> None:
-    """Refuse the tables of a parsed document that its format does not have.
-
-    Parameters
-    ----------
-    data : dict
-        The parsed TOML document.
-    valid : set of str
-        The format's section names.
-    source : str
-        Name used in the message.
-
-    Raises
-    ------
-    ConfigError
-        If a table is not in ``valid``.
-    """
-    unknown = sorted(set(data) - set(valid))
-    if unknown:
-        raise ConfigError(f"{source}: unknown section(s) {unknown}; valid sections are {sorted(valid)}.")
 
 
 def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scenario:

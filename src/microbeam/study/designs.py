@@ -29,6 +29,7 @@ from microbeam.control.baselines import design_lqr
 from microbeam.control.gains import Gains
 from microbeam.control.lagrangian import design_controlled_lagrangian
 from microbeam.control.state_feedback import StateFeedback
+from microbeam.docstrings import filldoc
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
 from microbeam.study.spec import StudySpec
@@ -100,6 +101,7 @@ TIME_CONSTANTS = 5.0
 HORIZON_CAP = 20.0
 
 
+@filldoc
 def run_horizon(spec: StudySpec, plant: Plant, nominal_decay: float) -> float:
     """Horizon [s] of a design's nonlinear runs: the study's, or longer for a slowly decaying design.
 
@@ -110,10 +112,8 @@ def run_horizon(spec: StudySpec, plant: Plant, nominal_decay: float) -> float:
 
     Parameters
     ----------
-    spec : StudySpec
-        The study.
-    plant : Plant
-        The nominal truth plant.
+    {study_spec}
+    {plant_truth}
     nominal_decay : float
         Decay rate of the nominal sampled loop [1/s] (<= 0: unstable, the study's horizon).
 
@@ -132,6 +132,7 @@ def _finite(x) -> float | None:
     return float(x) if x is not None and math.isfinite(float(x)) else None
 
 
+@filldoc
 def measure_design(spec: StudySpec, plant: Plant, controller: Controller, *, saturation: bool = True,
                    dataset: Path | None = None) -> dict:
     """One row of the comparison: every criterion on the truth plant and hardware (module docstring).
@@ -140,8 +141,7 @@ def measure_design(spec: StudySpec, plant: Plant, controller: Controller, *, sat
     ----------
     spec : StudySpec
         The study (set, hardware, initial deflection, horizon).
-    plant : Plant
-        The nominal truth plant.
+    {plant_truth}
     controller : Controller
         The design.
     saturation : bool

@@ -48,11 +48,10 @@ from pathlib import Path
 from typing import Any
 
 from microbeam.control.tune.uncertainty import UncertaintySet, parse_uncertainty
-from microbeam.errors import ConfigError, MicrobeamError, short_repr
+from microbeam.errors import ConfigError, MicrobeamError, check_sections, short_repr
 from microbeam.implement.implementation import Implementation
 from microbeam.model.params import Device
 from microbeam.model.scenario import (
-    check_sections,
     parse_quantity,
     parse_toml,
     read_text_file,

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from microbeam import __version__
+from microbeam.docstrings import filldoc
 from microbeam.figures.study import COMPARISON_CRITERIA
 from microbeam.model.assembly import HubBeamModel
 from microbeam.model.plant import Plant
@@ -140,18 +141,16 @@ def _proof(proof: dict | None) -> dict | None:
     return {**proof, "loops": loops}
 
 
+@filldoc
 def summarise(spec: StudySpec, plant: Plant, model: HubBeamModel, records: dict, stages: dict, *,
               seconds: float) -> dict:
     """The ``study.json`` dictionary (module docstring).
 
     Parameters
     ----------
-    spec : StudySpec
-        The study.
-    plant : Plant
-        The nominal truth plant.
-    model : HubBeamModel
-        The one-mode design model.
+    {study_spec}
+    {plant_truth}
+    {model_study}
     records : dict
         Stage name -> record (:func:`microbeam.study.run.run_study`).
     stages : dict
@@ -221,6 +220,7 @@ def _decay_lines(spec: StudySpec, plant: Plant, model: HubBeamModel, records: di
     return deltas, decay, unc.names[0]
 
 
+@filldoc
 def write_outputs(study: dict, spec: StudySpec, plant: Plant, model: HubBeamModel, records: dict,
                   out: Path) -> None:
     """Write ``study.json``, ``report.html`` and the figures of ``study`` into ``out``.
@@ -229,12 +229,9 @@ def write_outputs(study: dict, spec: StudySpec, plant: Plant, model: HubBeamMode
     ----------
     study : dict
         :func:`summarise`'s result (its ``files`` list is filled in).
-    spec : StudySpec
-        The study.
-    plant : Plant
-        The nominal truth plant.
-    model : HubBeamModel
-        The one-mode design model.
+    {study_spec}
+    {plant_truth}
+    {model_study}
     records : dict
         The stage records (the figures recompute the decay along the set from them).
     out : Path

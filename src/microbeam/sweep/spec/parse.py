@@ -8,6 +8,7 @@ refusal is a :class:`~microbeam.errors.ConfigError` prefixed with the source.
 from __future__ import annotations
 
 import math
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -98,9 +99,15 @@ def spec_from_toml(text: str, *, source: str = "<string>", base_dir: str | Path 
     ConfigError
         Invalid TOML, unknown key or invalid value.
     """
-    from microbeam.model.scenario import parse_toml
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax.") from None
+    except (RecursionError, ValueError):  # nesting beyond the recursion limit, a 5 MB integer
+        from microbeam.model.scenario import parse_toml
 
-    return spec_from_dict(parse_toml(text, source), source=source, text=text, base_dir=base_dir)
+        data = parse_toml(text, source)  # raises its one-line ConfigError
+    return spec_from_dict(data, source=source, text=text, base_dir=base_dir)
 
 
 def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", text: str = "",
