@@ -69,7 +69,7 @@ def test_model_theory_and_length_scale(run, model):
     ("args", "needle"),
     [
         (["model", "--bogus"], "--bogus"),
-        (["model", "--modes", "0"], "n_modes = 0"),
+        (["model", "--modes", "0"], "'--modes': 0 must be a whole number >= 1"),
         (["model", "--modes", "two"], "--modes"),
         (["model", "--theory", "nonlocal"], "Unknown theory 'nonlocal'"),
         (["design", "--a", "1", "1"], "--a"),
@@ -237,7 +237,8 @@ def test_simulate_text_output(run):
             assert int(text) == value, key
         elif isinstance(value, float):
             assert float(text) == pytest.approx(value, rel=5e-6), key  # 6 significant digits
-            assert len(text.lstrip("-").replace(".", "").split("e")[0]) <= 7, (key, text)
+            digits = text.lstrip("-").split("e")[0].replace(".", "").lstrip("0")  # significant digits
+            assert len(digits) <= 7, (key, text)
         else:
             assert text == " ".join(value.split()), key
     assert d["status"] == "success" and d["controller"] == "controlled-lagrangian" and d["n_modes"] == 1

@@ -26,7 +26,8 @@ from microbeam.io import CF_CONVENTIONS
 #: Command -> its arguments writing ``{d}/<name>.nc`` (the writers of tests/docs/test_cf_attributes.py).
 COMMANDS = {
     "simulate": ["simulate", "--t-end", "2e-4", "--modes", "2", "--out", "{d}/simulate.nc"],
-    "map": ["map", "--x", "1.8", "1.95", "2", "--y", "0.9", "1.1", "2", "--grid", "41", "--out", "{d}/map.nc"],
+    "map": ["map", "--x", "1.8", "1.95", "2", "--y", "0.9", "1.1", "2", "--grid", "41",
+            "--out", "{d}/map.nc"],
     "implement": ["implement", "--fs", "2e6", "--t-end", "1e-4", "--out", "{d}/implement.nc"],
     "spinup": ["spinup", "--omega-s", "1e4", "--t-ramp", "1e-3", "--modes", "2", "--out", "{d}/spinup.nc"],
 }
@@ -42,10 +43,12 @@ def checker(tmp_path_factory):
     except ImportError as exc:  # cfunits raises when the UDUNITS-2 library is missing
         if os.environ.get("CI"):
             pytest.fail(f"cfchecker cannot be imported ({exc}); .ci/run installs it and libudunits2-0")
-        pytest.skip(f"cfchecker is not usable here ({exc}): pip install -e '.[test]'; apt-get install libudunits2-0")
+        pytest.skip(f"cfchecker is not usable here ({exc}): pip install -e '.[test]'; "
+                    "apt-get install libudunits2-0")
     spec = importlib.util.find_spec("compliance_checker")
     if spec is None or not spec.submodule_search_locations:
-        pytest.skip("compliance-checker (its CF standard-name table) is not installed: pip install -e '.[test]'")
+        pytest.skip("compliance-checker (its CF standard-name table) is not installed: "
+                    "pip install -e '.[test]'")
     names = Path(next(iter(spec.submodule_search_locations))) / "data" / "cf-standard-name-table.xml"
     tables = tmp_path_factory.mktemp("cf-tables")
     area, region = tables / "area.xml", tables / "region.xml"
@@ -53,8 +56,8 @@ def checker(tmp_path_factory):
     region.write_text(_EMPTY_TABLE.format(tag="standardized_region_list"))
 
     def check(path: Path) -> tuple[dict, list[str]]:
-        inst = CFChecker(cfStandardNamesXML=str(names), cfAreaTypesXML=str(area), cfRegionNamesXML=str(region),
-                         silent=True)
+        inst = CFChecker(cfStandardNamesXML=str(names), cfAreaTypesXML=str(area),
+                         cfRegionNamesXML=str(region), silent=True)
         inst.checker(str(path))
         messages = [m for m in inst.all_messages if m.startswith(("ERROR", "WARN", "FATAL"))]
         return inst.get_total_counts(), messages
@@ -72,7 +75,8 @@ def _assert_clean(check, path: Path) -> None:
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_command_outputs_pass_cfchecks(command, checker, tmp_path):
     args = [a.format(d=tmp_path) for a in COMMANDS[command]]
-    r = subprocess.run([sys.executable, "-m", "microbeam", *args], capture_output=True, text=True, timeout=900)
+    r = subprocess.run([sys.executable, "-m", "microbeam", *args], capture_output=True, text=True,
+                       timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     _assert_clean(checker, tmp_path / f"{command}.nc")
 
@@ -85,7 +89,8 @@ def test_reproduction_datasets_pass_cfchecks(reproduction, checker):
         _assert_clean(checker, path)
 
 
-def test_a_sweep_store_converts_to_a_netcdf_file_that_passes_cfchecks(checker, tmp_path, small_grid_spec_text):
+def test_a_sweep_store_converts_to_a_netcdf_file_that_passes_cfchecks(checker, tmp_path,
+                                                                      small_grid_spec_text):
     from microbeam.sweep import runner
     from microbeam.sweep.spec.reader import spec_from_toml
 

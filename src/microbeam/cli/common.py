@@ -32,6 +32,7 @@ from rich.table import Table
 from rich.text import Text
 from typer.core import TyperCommand
 
+from microbeam.cli.checks import check_name_length, count_option
 from microbeam.io import check_output_dir, check_output_file, to_jsonable
 
 __all__ = [
@@ -67,13 +68,14 @@ __all__ = [
     "working",
     "write_figure",
     "write_outputs",
+    "written",
     "wrote",
 ]
 
 console = Console(highlight=False)
 
 ConfigOpt = Annotated[Path | None, typer.Option("--config", help="TOML scenario file (units allowed).")]
-ModesOpt = Annotated[int | None, typer.Option("--modes", help="Number of assumed modes N (1 to 40).")]
+ModesOpt = Annotated[int | None, count_option("--modes", "Number of assumed modes N (1 to 40).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
 LengthScaleOpt = Annotated[float | None, typer.Option(
     "--length-scale", help="Material length scale l [m] of the theory.")]
@@ -109,6 +111,11 @@ def wrote(path: str | Path) -> str:
     """Record that ``path`` was written completely (for the interrupt message); return it as str."""
     _WRITTEN.append(str(path))
     return str(path)
+
+
+def written() -> list[str]:
+    """The files the running command has written completely so far (:func:`wrote`)."""
+    return list(_WRITTEN)
 
 
 def _kept(exc: KeyboardInterrupt) -> str:
@@ -223,8 +230,8 @@ def working(enabled: bool, label: str) -> Iterator[None]:
 
 
 def fmt(x: float) -> str:
-    """A number with 6 significant digits."""
-    return f"{x:.6g}"
+    """A number with 6 significant digits (a zero prints ``0``, never ``-0``)."""
+    return f"{x + 0.0:.6g}" if x == 0 else f"{x:.6g}"
 
 
 def fmt_value(v: Any) -> str:
@@ -249,15 +256,19 @@ def matrix_table(title: str, a: np.ndarray, unit: str) -> Table:
 NETCDF_SUFFIXES = (".nc",)
 
 
+
 def output_file(path: Path | None, flag: str, suffixes: Sequence[str] | None = None) -> Path | None:
-    """``path`` checked as an output file (``None`` passes); see :func:`microbeam.io.check_output_file`."""
-    return None if path is None else check_output_file(path, flag=flag, suffixes=suffixes)
+    """``path`` checked as an output file (``None`` passes): :func:`~microbeam.cli.checks.check_name_length`,
+    then :func:`microbeam.io.check_output_file`."""
+    return None if path is None else check_output_file(check_name_length(path, flag), flag=flag,
+                                                       suffixes=suffixes)
 
 
 def output_dir(path: Path | None, flag: str, what: str) -> Path | None:
-    """``path`` checked as an output directory (``None`` passes); see :func:`microbeam.io.check_output_dir`.
-    """
-    return None if path is None else check_output_dir(path, flag=flag, what=what)
+    """``path`` checked as an output directory (``None`` passes): the length of its names
+    (:func:`~microbeam.cli.checks.check_name_length`), then :func:`microbeam.io.check_output_dir`."""
+    return None if path is None else check_output_dir(check_name_length(path, flag, "directory"), flag=flag,
+                                                      what=what)
 
 
 def output_figure(path: Path | None, flag: str = "--plot") -> Path | None:
@@ -301,13 +312,11 @@ _COPIES = 6
 
 
 def memory_budget() -> int:
-    """Bytes a command may plan to hold at once: half the machine's physical memory."""
-    import os
+    """Bytes a command may plan to hold at once: :func:`microbeam.sizing.memory_limit` (half the
+    machine's physical memory)."""
+    from microbeam.sizing import memory_limit
 
-    try:
-        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2)
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
-        return 4 * 2**30
+    return memory_limit()
 
 
 def plants_per_batch(n_modes: int) -> int:
@@ -337,6 +346,9 @@ def check_batch_memory(n_modes: int, batch: int, what: str, fix: str) -> None:
                               f"once (each holds (N+1)^4 cubic coefficients), more than the budget of "
                               f"{memory_budget() / 2**30:.3g} GB (half this machine's memory); {fix} "
                               f"(at most {fit} such plants fit).")
+    from microbeam.sizing import warn_memory
+
+    warn_memory(need, f"{what} of N = {n_modes} modes", fix, memory_budget())
 
 
 # --------------------------------------------------------------------------------------------------

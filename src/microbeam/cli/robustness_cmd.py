@@ -1,6 +1,8 @@
 """Robustness commands of the CLI (robustness, montecarlo, spillover): parse flags, call
 :mod:`microbeam.robustness`, print. The controller is the controlled Lagrangian designed on the
 scenario's one-mode model (eq. 4) with the gains of ``--a/--eps/--omega`` (default ``DEFAULT_GAINS``).
+The module is a little longer than the package's ~400-line rule: its four commands share the design,
+range and output helpers.
 """
 
 from __future__ import annotations
@@ -11,10 +13,12 @@ from typing import Annotated
 
 import typer
 
+from microbeam.cli.checks import check_horizon, count_option, count_value
 from microbeam.cli.common import (
     NETCDF_SUFFIXES,
     ConfigOpt,
     DesignNonlinearityOpt,
+    FigureOpt,
     JsonOpt,
     KineticsOpt,
     NonlinearityOpt,
@@ -35,12 +39,12 @@ from microbeam.cli.common import (
 from microbeam.cli.gains_input import AOpt, EpsOpt, GainsFileOpt, OmegaOpt, SiOpt, design_from_cli
 from microbeam.errors import ParameterError
 
-PlantModesOpt = Annotated[int | None, typer.Option(
-    "--modes", help="Modes N of the plant (the controller stays designed on the one-mode model); "
+PlantModesOpt = Annotated[int | None, count_option(
+    "--modes", "Modes N of the plant (the controller stays designed on the one-mode model); "
                     "default: model.modes of the config, else 1.")]
 RangeOpt = Annotated[tuple[float, float] | None, typer.Option("--range", help=(
     "LO HI: range of the relative change delta = (p - p0)/p0, -1 < LO < 0 < HI (default -0.5 0.5)."))]
-GridOpt = Annotated[int, typer.Option("--grid", help="Grid points in delta used to bracket the crossings.")]
+GridOpt = Annotated[int, count_option("--grid", "Grid points in delta used to bracket the crossings.")]
 
 
 def _design(config: Path | None, a, eps, omega, si: bool, gains_file: Path | None = None,
@@ -174,7 +178,7 @@ def montecarlo_cmd(
         "--param", help="NAME=DIST, repeatable. DIST of the relative change: uniform:LO:HI, normal:SD, "
                         "normal:MEAN:SD, truncnormal:SD:LO:HI or truncnormal:MEAN:SD:LO:HI "
                         "(e.g. --param length=uniform:-0.1:0.1 --param density=normal:0.02).")],
-    samples: Annotated[int, typer.Option("--samples", help="Number of samples.")] = 1000,
+    samples: Annotated[int, count_option("--samples", "Number of samples.")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="Seed (>= 0); the same seed gives the same samples.")]
     = 0,
     config: ConfigOpt = None,
@@ -192,6 +196,7 @@ def montecarlo_cmd(
     = None,
     confirm_periods: Annotated[float, typer.Option(
         "--confirm-periods", help="Horizon of the confirming runs in periods 2 pi/omega_1 [-].")] = 50.0,
+    plot: FigureOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Probability of stability under joint parameter uncertainty (eq. 28), with a 95% interval.
@@ -201,6 +206,7 @@ def montecarlo_cmd(
     decides stability of the fixed-gain CL loop from the eigenvalues of its
     linearisation. Each parameter has its own generator seeded from --seed.
     With --confirm the samples are also simulated (nonlinear, from q_f = 1e-7 m).
+    --plot draws the samples coloured by verdict and the probability with its interval.
 
     \b
     Distribution syntax (relative changes, -1 < delta):
@@ -213,6 +219,7 @@ def montecarlo_cmd(
     """
     from microbeam.robustness import monte_carlo, parse_param_spec
 
+    output_figure(plot)
     spec = parse_param_spec(param)
     n_confirm = _confirm_count(confirm)
     n_plant = plant_modes(config, modes)
@@ -224,6 +231,8 @@ def montecarlo_cmd(
     out = res.to_dict()
     out["gains"] = gains.to_dict()
     out["theory"] = model.theory
+    if plot is not None:
+        out["plot"] = write_figure(res.plot(), plot)
     if as_json:
         print_json(out)
         return
@@ -251,6 +260,8 @@ def montecarlo_cmd(
                 f"(max Re(lambda) = {d['max_real_rad_s']:.4g} rad/s), nonlinear "
                 f"{'stable' if d['nonlinear_stable'] else 'unstable'} (status {d['status']}, envelope ratio "
                 f"{d['envelope_ratio']:.3g}){'' if d['decisive'] else ', undecided by the horizon'}")
+    if plot is not None:
+        say(f"wrote {plot}")
 
 
 def _confirm_count(confirm: str | None) -> int | str | None:
@@ -269,7 +280,7 @@ def spillover_cmd(
     omega: OmegaOpt = None,
     si: SiOpt = False,
     gains_file: GainsFileOpt = None,
-    max_modes: Annotated[int, typer.Option("--max-modes", help="Largest plant mode count N (1 to 40).")] = 8,
+    max_modes: Annotated[int, count_option("--max-modes", "Largest plant mode count N (1 to 40).")] = 8,
     param: Annotated[str, typer.Option("--param", help="Parameter whose critical changes are computed "
                                        "for every N.")] = "length",
     delta_range: RangeOpt = None,
@@ -277,6 +288,7 @@ def spillover_cmd(
     = 2e-3,
     no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Skip the worst-case simulation.")]
     = False,
+    plot: FigureOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """The CL controller (one-mode, or K-mode from an N-mode file) on plants of N = 1 (K)..max-modes modes.
@@ -285,23 +297,27 @@ def spillover_cmd(
     margin min(-Re lambda), least-damped pole, and the critical relative
     changes of --param. The plant with the smallest margin is then simulated
     (nonlinear, dopri5) from the paper's initial condition q_f = 1e-7 m.
+    --plot draws the margin, the critical changes and the worst-case response against N.
     """
     from microbeam.model.modes import check_n_modes
     from microbeam.robustness import spillover
 
+    output_figure(plot)
     lo, hi = _range(delta_range)
-    if max_modes < 1:
-        raise ParameterError(f"--max-modes {max_modes} must be >= 1.")
+    check_horizon(t_end, "--t-end", None, "2e-3")  # finite and > 0; the floor once the model is built
     check_n_modes(max_modes)
     check_batch_memory(max_modes, 101, "the 101 grid plants per mode count", "lower --max-modes")
     cl = _design(config, a, eps, omega, si, gains_file, n_plant=max_modes, modes_flag="--max-modes")
     model, gains, ctrl = cl.model, cl.gains, cl.controller
+    check_horizon(t_end, "--t-end", model.omega1, "2e-3")
     n_min = model.n_modes  # the law reads the design model's modes: plants have at least as many
     with working(not as_json, f"spillover over N = {n_min}..{max_modes} modes"):
         res = spillover(model, ctrl, max_modes=max_modes, min_modes=n_min, name=param, delta_range=(lo, hi),
                         simulate_worst=not no_simulate, t_end=t_end)
     out = res.to_dict()
     out["gains"] = gains.to_dict()
+    if plot is not None:
+        out["plot"] = write_figure(res.plot(), plot)
     if as_json:
         print_json(out)
         return
@@ -322,6 +338,8 @@ def spillover_cmd(
             f"tip envelope {r.tip_envelope_first_m:.3g} m (first tenth) -> "
             f"{r.tip_envelope_last_m:.3g} m (last tenth), ratio {r.decay_ratio:.3g}; "
             f"peak |tau| {r.peak_tau_N_m:.3g} N m; energy ratio {r.energy_ratio:.3g}", soft_wrap=True)
+    if plot is not None:
+        say(f"wrote {plot}")
 
 
 def map_cmd(
@@ -329,10 +347,11 @@ def map_cmd(
     axes: Annotated[tuple[str, str], typer.Option(
         "--axes", help="Two gains spanning the map: abar1, abar2, abar3, epsbar, omegabar.")] = (
         "abar2", "abar3"),
-    x: Annotated[tuple[float, float, int], typer.Option(
-        "--x", help="LO HI N: values of the first gain.")] = (1.5, 1.95, 10),
-    y: Annotated[tuple[float, float, int], typer.Option(
-        "--y", help="LO HI N: values of the second gain.")] = (0.8, 1.2, 9),
+    x: Annotated[tuple[float, float, str], typer.Option(
+        "--x", metavar="LO HI N", help="LO HI N: values of the first gain (N a count; 1e2 is read).")] = (
+        1.5, 1.95, "10"),
+    y: Annotated[tuple[float, float, str], typer.Option(
+        "--y", metavar="LO HI N", help="LO HI N: values of the second gain.")] = (0.8, 1.2, "9"),
     config: ConfigOpt = None,
     a: AOpt = None,
     eps: EpsOpt = None,
@@ -355,8 +374,9 @@ def map_cmd(
     output_file(out, "--out", NETCDF_SUFFIXES)
     output_figure(plot)
     for flag, (lo, hi, n) in (("--x", x), ("--y", y)):
-        if n < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
+        if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ParameterError(f"{flag} {lo:g} {hi:g} {n} needs finite LO, HI and N >= 1 values.")
+    x, y = ((lo, hi, count_value(n, f"{flag} N")) for flag, (lo, hi, n) in (("--x", x), ("--y", y)))
     lo, hi = _range(delta_range)
     n_plant = plant_modes(config, modes)
     check_batch_memory(n_plant, grid, f"--grid {grid} plants", "lower --grid or --modes")

@@ -65,6 +65,7 @@ import numpy as np
 from microbeam.batch import real_array
 from microbeam.docstrings import filldoc
 from microbeam.errors import ParameterError
+from microbeam.model.basis import Basis, basis
 from microbeam.model.integrals import ModalIntegrals, modal_integrals
 from microbeam.model.params import Device
 from microbeam.model.spec import Clamp, Nonlinearity, Theory
@@ -74,7 +75,8 @@ __all__ = [
     "THEORIES",
     "EnergyCoefficients",
     "basis_integrals",
-    "basis_parameters",
+    "basis_of",
+    "basis_rho",
     "elastic_tensors",
     "energy_coefficients",
     "with_length_scale",
@@ -300,30 +302,28 @@ def basis_integrals(device: Device, n_modes: int, theory: str, clamp: str = "nat
     ModalIntegrals
         The integrals.
     """
-    clamp, rho = basis_parameters(device, theory, clamp)
-    return modal_integrals(n_modes) if rho is None else modal_integrals(n_modes, clamp, rho)
+    return modal_integrals(n_modes, clamp, basis_rho(device, theory, clamp))
 
 
-def basis_parameters(device: Device, theory: str, clamp: str = "natural") -> tuple[str, float | None]:
-    """The clamp and boundary-layer parameter of the basis a clamp condition asks for.
+def basis_rho(device: Device, theory: str, clamp: str = "natural") -> float | None:
+    """The boundary-layer parameter ``rho = L sqrt(c22/c33)`` of a clamp's basis (microbeam.model.basis).
 
     Parameters
     ----------
     device : Device
-        The device (SI); for ``clamp="kong"`` one device, whose ``rho = L sqrt(c22/c33)`` sets the basis.
+        The device (SI); for ``clamp="kong"`` one device.
     theory : str
         Potential-energy formulation (``"strain-gradient"`` for the Kong clamp).
     clamp : str
-        ``"natural"`` or ``"kong"``.
+        ``"natural"`` (no parameter: None) or ``"kong"``.
 
     Returns
     -------
-    tuple
-        ``(clamp, rho)``: the arguments of :func:`microbeam.model.basis.basis` (``rho`` None for
-        the clamped-free modes).
+    float or None
+        rho [-], or None for the ``natural`` basis.
     """
     if Clamp.parse(clamp) == "natural":
-        return "natural", None
+        return None
     c = energy_coefficients(device, theory)
     if device.batch_shape or not np.all(np.asarray(c.c33) > 0):
         raise ParameterError(
@@ -331,4 +331,26 @@ def basis_parameters(device: Device, theory: str, clamp: str = "natural") -> tup
             f"with l0 or l1 > 0); got theory {theory!r}, c33 = {c.c33!r}, batch shape {device.batch_shape}. "
             "Use clamp='natural', or build the models one device at a time."
         )
-    return "kong", float(device.length * np.sqrt(c.c22 / c.c33))
+    return float(device.length * np.sqrt(c.c22 / c.c33))
+
+
+def basis_of(device: Device, n_modes: int, theory: str, clamp: str = "natural") -> Basis:
+    """The assumed-mode basis of a model (:func:`microbeam.model.basis.basis` with its clamp's rho).
+
+    Parameters
+    ----------
+    device : Device
+        The device (SI); for ``clamp="kong"`` one device.
+    n_modes : int
+        Number of assumed modes N.
+    theory : str
+        Potential-energy formulation.
+    clamp : str
+        ``"natural"`` or ``"kong"``.
+
+    Returns
+    -------
+    Basis
+        The basis sampled on its quadrature grid (the one the model's integrals are taken on).
+    """
+    return basis(n_modes, clamp, basis_rho(device, theory, clamp))

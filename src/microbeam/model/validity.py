@@ -19,8 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from microbeam.errors import ModelValidityWarning
-from microbeam.model.basis import basis
-from microbeam.model.theories import basis_parameters
+from microbeam.model.theories import basis_of
 
 if TYPE_CHECKING:
     from microbeam.model.assembly import HubBeamModel
@@ -49,8 +48,7 @@ def max_slope(model: HubBeamModel, q: np.ndarray) -> np.ndarray:
     """
     n = model.n_modes
     qf = np.asarray(q, dtype=float)[..., :n]
-    clamp, rho = basis_parameters(model.device, model.spec.theory, model.spec.clamp)
-    b = basis(n, clamp, rho)
+    b = basis_of(model.device, n, model.spec.theory, model.spec.clamp)
     slope = qf @ b.shapes[1] / float(model.device.length)
     return np.max(np.abs(slope), axis=-1)
 
