@@ -22,7 +22,7 @@ from typing import Any
 
 from microbeam.control.gains import Gains
 from microbeam.control.nmode.gainset import NMODE_GAIN_NAMES, NModeGains
-from microbeam.errors import ConfigError, ParameterError, short_repr
+from microbeam.errors import ConfigError, ParameterError, decode_text, short_repr
 from microbeam.model.modes import MAX_MODES
 
 __all__ = [
@@ -93,13 +93,9 @@ def read_gains_json(path) -> Any:
     from microbeam.model.scenario import read_text_file
 
     text = read_text_file(path, "Gains file", "check the path passed to --gains-file")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"Gains file {str(path)!r} is not valid JSON: {exc}.") from None
-    except RecursionError:
-        raise ConfigError(f"Gains file {str(path)!r} is nested too deeply to be a gains file; it must hold "
-                          f"{{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}}.") from None
+    return decode_text(text, f"Gains file {str(path)!r}", json.loads, json.JSONDecodeError, "JSON",
+                       "is nested too deeply to be a gains file; it must hold "
+                       "{'abar': [a1, a2, a3], 'epsbar': e, 'omegabar': w}.")
 
 
 def gains_family(path, data: Any) -> str:

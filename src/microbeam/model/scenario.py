@@ -33,7 +33,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from microbeam.errors import ConfigError, ParameterError, UnitError, short_repr
+from microbeam.errors import ConfigError, ParameterError, UnitError, check_sections, decode_text, short_repr
 from microbeam.model.params import TABLE1, Device
 from microbeam.model.plausibility import check_plausible_device
 from microbeam.model.spec import Choice, Clamp, Kinetics, ModelSpec, Nonlinearity, Theory
@@ -229,36 +229,22 @@ def load_config(path: str | Path | None) -> Scenario:
 
 
 def parse_toml(text: str, what: str) -> dict[str, Any]:
-    """Parse a TOML document, turning every failure into one :class:`ConfigError` line.
+    """Parse a TOML document; every failure is one :class:`ConfigError` line (see
+    :func:`~microbeam.errors.decode_text`).
 
     Parameters
     ----------
-    text : str
-        The document.
-    what : str
-        What it is, for the message (e.g. ``"Config file 'a.toml'"``).
+    text, what : str
+        The document, and what it is for the message (e.g. ``"Config file 'a.toml'"``).
 
     Returns
     -------
     dict
         The tables.
-
-    Raises
-    ------
-    ConfigError
-        Invalid TOML, nesting deeper than Python's recursion limit, an integer of more than
-        4300 digits.
     """
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{what} is not valid TOML: {exc}.") from None
-    except RecursionError:
-        raise ConfigError(f"{what} nests arrays or tables too deeply to be read; a scenario or sweep spec "
-                          f"needs at most a few levels.") from None
-    except ValueError as exc:  # an integer beyond Python's limit of digits
-        raise ConfigError(f"{what} holds a number that cannot be read ({short_repr(str(exc), 80)}); "
-                          f"write numbers with at most a few dozen digits.") from None
+    return decode_text(text, what, tomllib.loads, tomllib.TOMLDecodeError, "TOML",
+                       "nests arrays or tables too deeply to be read; a scenario or sweep spec "
+                       "needs at most a few levels.")
 
 
 def read_text_file(path: str | Path, what: str, hint: str) -> str:
@@ -303,11 +289,7 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "<dict>") -> Scena
     Scenario
         The scenario.
     """
-    unknown = sorted(set(data) - _SECTIONS)
-    if unknown:
-        raise ConfigError(
-            f"{source}: unknown section(s) {unknown}; valid sections are {sorted(_SECTIONS)}."
-        )
+    check_sections(data, _SECTIONS, source)
     dev = data.get("device", {})
     if not isinstance(dev, dict):
         raise ConfigError(f"{source}: 'device' must be a table ([device]).")
