@@ -131,8 +131,11 @@ _ROLE = re.compile(r":[a-z:]+:`~?([^`<]+?)(?:\s*<[^>]*>)?`")
 
 
 def _plain(text: str) -> str:
-    """One line of summary for a table: roles become literals (the table is in another module's context)."""
-    return _ROLE.sub(lambda m: f"``{m.group(1).strip()}``", " ".join(text.split()))
+    """One line of summary for a table: roles become literals (the table is in another module's context)
+    and the bars of an absolute value ``|x|`` are escaped (reST would read a substitution)."""
+    line = _ROLE.sub(lambda m: f"``{m.group(1).strip()}``", " ".join(text.split()))
+    parts = re.split(r"(``.+?``)", line)  # literals keep their bars
+    return "".join(part if i % 2 else _BARS.sub(r"\|\1\|", part) for i, part in enumerate(parts))
 
 
 def _summary(obj, kind: str) -> str:
