@@ -157,6 +157,34 @@ def write_file(tmp_path) -> Callable[..., Path]:
     return _write
 
 
+#: 4000 random samples in 40 chunks of 100, a few seconds in one process: long enough to be
+#: interrupted (SIGKILL, Ctrl-C) after its first commits, short enough to be resumed in a test.
+INTERRUPTIBLE_SPEC = """
+[sweep]
+design = "random"
+samples = 4000
+seed = 99
+chunk_size = 100
+
+[horizon]
+periods = 4
+
+[gains]
+abar2 = { min = 1.5, max = 2.2 }
+epsbar = { min = 0.5, max = 2.0 }
+omegabar = { min = 0.1, max = 0.3 }
+
+[initial]
+q_f0 = { min = "0.5e-7 m", max = "1.5e-7 m" }
+"""
+
+
+@pytest.fixture(scope="session")
+def interruptible_spec_text() -> str:
+    """:data:`INTERRUPTIBLE_SPEC`: a sweep long enough to be interrupted after its first commits."""
+    return INTERRUPTIBLE_SPEC
+
+
 @pytest.fixture(scope="session")
 def small_grid_spec_text() -> str:
     """:data:`SMALL_GRID_SPEC`: 10 samples in 3 chunks, 5 of them with gains violating eq. (26)."""

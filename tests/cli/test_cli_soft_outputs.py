@@ -36,23 +36,6 @@ def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, cwd=cwd, env=ENV)
 
 
-#: 4000 random samples in 40 chunks (tests/sweep/conftest.py): long enough to be interrupted.
-INTERRUPTIBLE_SPEC = """
-[sweep]
-design = "random"
-samples = 4000
-seed = 99
-chunk_size = 100
-
-[horizon]
-periods = 4
-
-[gains]
-abar2 = { min = 1.5, max = 2.2 }
-epsbar = { min = 0.5, max = 2.0 }
-omegabar = { min = 0.1, max = 0.3 }
-"""
-
 
 def _default_sigint() -> None:
     """The child handles SIGINT like a program started from a shell."""
@@ -213,10 +196,10 @@ def test_a_gpu_sweep_without_a_gpu_leaves_no_store(tmp_path):
         assert sorted(p.name for p in tmp_path.iterdir()) == ["g.toml"]
 
 
-def test_the_resume_command_after_ctrl_c_is_shell_quoted(tmp_path):
+def test_the_resume_command_after_ctrl_c_is_shell_quoted(tmp_path, interruptible_spec_text):
     spec = tmp_path / "my specs" / "kill it.toml"
     spec.parent.mkdir()
-    spec.write_text(INTERRUPTIBLE_SPEC)
+    spec.write_text(interruptible_spec_text)
     store = tmp_path / "my stores" / "s.zarr"
     proc = subprocess.Popen([*CLI, "sweep", str(spec), "--store", str(store), "--no-progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,

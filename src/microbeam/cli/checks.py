@@ -170,8 +170,8 @@ def flag_advice(message: str, flags: Collection[str]) -> str:
     return re.sub(r"(;|,|,? so) *(?=\.)", "", out)
 
 
-#: Characters the atomic writers add to a name: ``.NAME.XXXXXXXX.tmp`` (files) and
-#: ``.NAME.XXXXXXXX.creating`` (sweep stores).
+#: Characters the atomic writers add to a name: ``.NAME.<8 random>.tmp`` (files) and
+#: ``.NAME.<8 random>.creating`` (sweep stores).
 _TMP_EXTRA = {"file": 14, "directory": 19}
 
 
