@@ -53,15 +53,13 @@ def max_slope(model: HubBeamModel, q: np.ndarray) -> np.ndarray:
     return np.max(np.abs(slope), axis=-1)
 
 
-def slope_warning(model: HubBeamModel, q: np.ndarray, times: np.ndarray | None = None) -> str | None:
+def slope_warning(slopes: np.ndarray, times: np.ndarray | None = None) -> str | None:
     """One line saying where a run's slope passed :data:`SLOPE_LIMIT`, or ``None`` if it did not.
 
     Parameters
     ----------
-    model : HubBeamModel
-        The plant's model.
-    q : array_like
-        ``(n_times, N + 1)`` configurations of the run [m, rad].
+    slopes : array_like
+        ``(n_times,)`` the run's largest slope at each saved time (:func:`max_slope`) [-].
     times : array_like, optional
         ``(n_times,)`` their times [s], for the message.
 
@@ -71,7 +69,7 @@ def slope_warning(model: HubBeamModel, q: np.ndarray, times: np.ndarray | None =
         ``"the beam slope reached |w'| = 0.43 at t = 1.2 s, beyond the models' validity
         (|w'| <= 0.3): ..."``, or ``None``.
     """
-    slopes = max_slope(model, q)
+    slopes = np.asarray(slopes, dtype=float)
     if slopes.size == 0 or not np.nanmax(slopes) > SLOPE_LIMIT:
         return None
     worst = int(np.nanargmax(slopes))
@@ -107,7 +105,7 @@ def check_slope(model: HubBeamModel, q: np.ndarray, times: np.ndarray | None = N
         (attributes of the run's dataset).
     """
     slopes = max_slope(model, q)
-    message = slope_warning(model, q, times)
+    message = slope_warning(slopes, times)
     if message and warn:
         warnings.warn(message, ModelValidityWarning, stacklevel=3)
     return {"max_slope": float(np.nanmax(slopes)) if slopes.size else 0.0, "validity": message or ""}
