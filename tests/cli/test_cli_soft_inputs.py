@@ -75,6 +75,7 @@ def test_max_steps_1e6_is_read_as_a_million():
     assert r.returncode == 0, r.stderr
 
 
+@pytest.mark.slow  # several real processes
 def test_map_grid_counts_follow_the_same_rule():
     refused(cli("map", "--x", "1.5", "1.95", "1e20", "--y", "0.8", "1.2", "3"),
             "--x N: 1e20 is above the limit")

@@ -124,6 +124,7 @@ def test_every_file_reproduce_writes_is_checked_before_work():
     assert len(names) == len(set(names)) == 6 + 5 + 3
 
 
+@pytest.mark.slow  # a whole command in a real process
 def test_ctrl_c_during_reproduce_lists_the_files_it_wrote(tmp_path):
     out = tmp_path / "o"
     proc = subprocess.Popen([*CLI, "reproduce", "--out", str(out)], stdout=subprocess.PIPE,
@@ -151,6 +152,7 @@ def test_ctrl_c_during_reproduce_lists_the_files_it_wrote(tmp_path):
     assert check_result_set(out)  # not taken for complete
 
 
+@pytest.mark.slow  # a whole command in a real process
 def test_reproduce_strict_exit_status_is_that_of_summary_json(tmp_path):
     """A real run: exit 3 exactly when summary.json says ``all_hold: false`` (whichever it is here)."""
     r = cli("reproduce", "--out", tmp_path / "o", "--strict", "--json")
@@ -181,6 +183,7 @@ def test_reproduce_strict_exits_3_exactly_when_a_claim_does_not_hold(run, tmp_pa
 # --------------------------------------------------------------------------------------------------
 # 7, 9. Sweeps
 # --------------------------------------------------------------------------------------------------
+@pytest.mark.slow  # a whole command in a real process
 def test_a_gpu_sweep_without_a_gpu_leaves_no_store(tmp_path):
     from microbeam.integrate.gpu import gpu_available
 
@@ -196,6 +199,7 @@ def test_a_gpu_sweep_without_a_gpu_leaves_no_store(tmp_path):
         assert sorted(p.name for p in tmp_path.iterdir()) == ["g.toml"]
 
 
+@pytest.mark.slow  # a whole command in a real process
 def test_the_resume_command_after_ctrl_c_is_shell_quoted(tmp_path, interruptible_spec_text):
     spec = tmp_path / "my specs" / "kill it.toml"
     spec.parent.mkdir()

@@ -23,6 +23,8 @@ import xarray as xr
 
 from microbeam.io import CF_CONVENTIONS
 
+pytestmark = pytest.mark.slow  # four commands, the reproduction and a sweep, each checked file by file
+
 #: Command -> its arguments writing ``{d}/<name>.nc`` (the writers of tests/docs/test_cf_attributes.py).
 COMMANDS = {
     "simulate": ["simulate", "--t-end", "2e-4", "--modes", "2", "--out", "{d}/simulate.nc"],

@@ -18,7 +18,8 @@ sys.path.insert(0, str(DOCS / "_ext"))
 site_browser = importlib.import_module("site_browser")
 sys.path.remove(str(DOCS / "_ext"))
 
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:playwright.*")
+# slow: a real browser on ten pages (the docs build runs the same check on every page of the site)
+pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::DeprecationWarning:playwright.*")]
 
 #: furo's rule for equation numbers (absolute, at the right end of the formula's box).
 FURO_EQNO = "div.math{position:relative;text-align:center}" \
